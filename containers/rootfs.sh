@@ -1,0 +1,161 @@
+#!/bin/sh
+# The dolfinx_leuko environment on a host without Docker: a Debian trixie root filesystem
+# built by mmdebstrap from containers/packages.txt into a cache folder outside the repository.
+#
+#   sh containers/rootfs.sh packages   the package list, one a line
+#   sh containers/rootfs.sh key        the cache key (hash of the list and of this builder)
+#   sh containers/rootfs.sh path       where the environment lives (built or not)
+#   sh containers/rootfs.sh ensure     build it unless it is there (what ./leuko does)
+#   sh containers/rootfs.sh rebuild    build it anew
+#
+# Environment variables:
+#   LEUKO_CACHE        cache folder (default /var/cache/dolfinx_leuko)
+#   LEUKO_MIRROR       Debian mirror (default: the one the host's apt sources use)
+#   LEUKO_MIN_FREE_KB  free space needed to build, in KiB (default 5 GB)
+#   LEUKO_MMDEBSTRAP   the mmdebstrap command (default mmdebstrap)
+#
+# The build goes into a temporary folder that is renamed only when complete, under a lock, so
+# two concurrent calls do not collide and a killed build never looks finished.
+set -eu
+
+LEUKO_BUILDER_VERSION=1
+_here=$(CDPATH='' cd -- "$(dirname -- "$0")" && pwd)
+LEUKO_PACKAGES_FILE=${LEUKO_PACKAGES_FILE:-$_here/packages.txt}
+LEUKO_CACHE=${LEUKO_CACHE:-/var/cache/dolfinx_leuko}
+LEUKO_MIN_FREE_KB=${LEUKO_MIN_FREE_KB:-5000000}
+LEUKO_MMDEBSTRAP=${LEUKO_MMDEBSTRAP:-mmdebstrap}
+
+die() {
+    echo "leuko: $*" >&2
+    exit 1
+}
+
+say() {
+    echo "leuko: $*" >&2
+}
+
+leuko_packages() {
+    # The list without comments and blank lines: the same expression as in the Dockerfile.
+    sed -e 's/#.*//' -e 's/[[:space:]]//g' -e '/^$/d' "$LEUKO_PACKAGES_FILE"
+}
+
+leuko_key() {
+    { leuko_packages; echo "builder=$LEUKO_BUILDER_VERSION"; } | sha256sum | cut -c1-16
+}
+
+leuko_root() {
+    echo "$LEUKO_CACHE/rootfs-$(leuko_key)"
+}
+
+leuko_mirror() {
+    if [ -n "${LEUKO_MIRROR:-}" ]; then
+        echo "$LEUKO_MIRROR"
+        return
+    fi
+    # The first Debian archive named in the host's apt sources (deb822 or one-line format).
+    _m=$(cat /etc/apt/sources.list.d/*.sources /etc/apt/sources.list 2>/dev/null |
+        sed -n -e 's/^URIs:[[:space:]]*\([^[:space:]]*\/debian\/\{0,1\}\)[[:space:]]*$/\1/p' \
+            -e 's/^deb[[:space:]]\{1,\}\(\[[^]]*\][[:space:]]\{1,\}\)\{0,1\}\([^[:space:]]*\/debian\/\{0,1\}\)[[:space:]].*/\2/p' |
+        head -n 1)
+    [ -n "$_m" ] || die "no Debian mirror found in /etc/apt/sources*: set LEUKO_MIRROR"
+    echo "$_m"
+}
+
+leuko_check_root() {
+    [ "$(id -u)" = 0 ] || die "the environment needs root (unshare and chroot): run as root, or use containers/Dockerfile"
+}
+
+leuko_check_space() {
+    _avail=$(df -Pk "$LEUKO_CACHE" | awk 'NR == 2 {print $4}')
+    [ "$_avail" -ge "$LEUKO_MIN_FREE_KB" ] ||
+        die "only $((_avail / 1000)) MB free in $LEUKO_CACHE; building the environment needs $((LEUKO_MIN_FREE_KB / 1000)) MB (set LEUKO_CACHE to a larger disk)"
+}
+
+leuko_check_network() {
+    _mirror=$1
+    _url="${_mirror%/}/dists/trixie/Release"
+    if command -v curl >/dev/null 2>&1; then
+        curl -fsS --max-time 20 -o /dev/null "$_url" 2>/dev/null ||
+            die "cannot reach the Debian mirror $_mirror (no network?): it is needed once, to build the environment"
+    elif command -v wget >/dev/null 2>&1; then
+        wget -q -T 20 -O /dev/null "$_url" 2>/dev/null ||
+            die "cannot reach the Debian mirror $_mirror (no network?): it is needed once, to build the environment"
+    fi
+}
+
+leuko_need_mmdebstrap() {
+    [ "$LEUKO_MMDEBSTRAP" = mmdebstrap ] || return 0
+    command -v mmdebstrap >/dev/null 2>&1 && return 0
+    say "installing mmdebstrap on the host (apt-get)"
+    { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq mmdebstrap; } \
+        >/dev/null 2>&1 || die "could not install mmdebstrap with apt-get (no network to the Debian mirror?)"
+}
+
+_leuko_build_locked() {
+    # Called with the lock held: nobody else is building, so leftovers are stale.
+    _root=$(leuko_root)
+    if [ "${1:-}" != rebuild ] && [ -d "$_root" ]; then
+        return 0
+    fi
+    for _stale in "$LEUKO_CACHE"/rootfs-*.tmp.*; do
+        [ -e "$_stale" ] || continue
+        say "removing the unfinished build $_stale"
+        rm -rf --one-file-system "$_stale"
+    done
+    _mirror=$(leuko_mirror)
+    leuko_check_network "$_mirror"
+    leuko_check_space
+    leuko_need_mmdebstrap
+    _tmp="$_root.tmp.$$"
+    _t0=$(date +%s)
+    say "building the Debian trixie environment in $_root (a few minutes, once)"
+    _include=$(leuko_packages | paste -sd, -)
+    # In a private mount namespace: if the build is killed, its mounts vanish with it.
+    unshare --mount --propagation private \
+        $LEUKO_MMDEBSTRAP --variant=apt --include="$_include" trixie "$_tmp" "$_mirror" \
+        >"$LEUKO_CACHE/build.log" 2>&1 ||
+        die "mmdebstrap failed (log: $LEUKO_CACHE/build.log); nothing was installed"
+    mkdir -p "$_tmp/var/cache/leuko"
+    {
+        echo "key=$(leuko_key)"
+        echo "built=$(date -u +%Y-%m-%dT%H:%M:%SZ)"
+        echo "mirror=$_mirror"
+        leuko_packages
+    } >"$_tmp/etc/dolfinx_leuko-env"
+    if [ -d "$_root" ]; then
+        mv "$_root" "$_root.old.$$"
+        rm -rf --one-file-system "$_root.old.$$"
+    fi
+    mv "$_tmp" "$_root"
+    say "environment ready after $(($(date +%s) - _t0)) s: $_root"
+}
+
+leuko_build() {
+    # Build unless present ($1 = rebuild forces it); safe to call concurrently.
+    leuko_check_root
+    mkdir -p "$LEUKO_CACHE" || die "cannot create the cache folder $LEUKO_CACHE"
+    if [ "${1:-}" != rebuild ] && [ -d "$(leuko_root)" ]; then
+        return 0
+    fi
+    exec 9>"$LEUKO_CACHE/.lock"
+    if ! flock -n 9; then
+        say "another build of the environment is running: waiting for it"
+        flock 9
+    fi
+    _leuko_build_locked "${1:-}"
+    exec 9>&-
+}
+
+if [ "${LEUKO_ROOTFS_SOURCED:-0}" != 1 ]; then
+    case "${1:-}" in
+        packages) leuko_packages ;;
+        key) leuko_key ;;
+        path) leuko_root ;;
+        ensure) leuko_build ;;
+        rebuild) leuko_build rebuild ;;
+        *)
+            echo "usage: sh containers/rootfs.sh packages|key|path|ensure|rebuild" >&2
+            exit 2
+            ;;
+    esac
+fi

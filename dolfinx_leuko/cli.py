@@ -1,0 +1,144 @@
+"""The command line: ``python3 -m dolfinx_leuko run|bench|params ...`` (``./leuko`` wraps it).
+
+Errors in the user's input (scene files, ``--set`` values, names) end with one line on
+stderr and exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import runpy
+import sys
+from pathlib import Path
+
+from mpi4py import MPI
+
+from dolfinx_leuko.params import ParameterError, table
+from dolfinx_leuko.scene import SceneError, load_scene
+
+BENCH_DIR = Path(__file__).resolve().parent.parent / "benchmarks"
+
+
+class UsageError(ValueError):
+    """A command line that cannot be carried out."""
+
+
+def _err(msg: str) -> int:
+    if MPI.COMM_WORLD.rank == 0:
+        print(f"leuko: error: {msg}", file=sys.stderr)
+    return 2
+
+
+def derived_numbers(scene) -> dict:
+    """Numbers derived from a scene's parameters, reported by ``--dry-run``."""
+    from dolfinx_leuko.scaling import Scaling, reynolds_number
+
+    p = scene.physical()
+    s = Scaling.from_parameters(p)
+    return {
+        "initial_bond_density_cm2": s.density,
+        "thermal_energy_erg": p.kBT,
+        "reference_area_cm2": p.reference_area,
+        "reynolds_number": reynolds_number(p),
+        "levy_pressure_dyn_cm2": 3.0 * p.bending_stiffness / p.cell_radius**3,
+        "bond_stiffness_per_area_dyn_cm3": p.bond_stiffness * s.density,
+        "peeling_length_cm": (p.bending_stiffness / (p.bond_stiffness * s.density)) ** 0.25,
+        "time_scale_s": s.time,
+    }
+
+
+def cmd_run(args) -> int:
+    """Run one scene (or report what it would do with ``--dry-run``)."""
+    from dolfinx_leuko import scenes
+
+    scene = load_scene(args.scene, args.set)
+    comm = MPI.COMM_WORLD
+    if args.dry_run:
+        if comm.rank == 0:
+            report = {
+                "scene": scene.model_dump(),
+                "parameters": scene.physical().values,
+                "derived": derived_numbers(scene),
+                "runner": scenes.describe(scene.kind),
+            }
+            print(json.dumps(report, indent=2, default=str))
+        return 0
+    out = Path(args.out or Path("results") / scene.name)
+    scenes.run(scene, out, comm)
+    return 0
+
+
+def cmd_bench(args, rest: list[str]) -> int:
+    """Run a benchmark script from ``benchmarks/`` (``list`` shows them)."""
+    names = sorted(p.stem.replace("_", "-") for p in BENCH_DIR.glob("*.py")
+                   if not p.stem.startswith("_"))
+    if args.name == "list":
+        if MPI.COMM_WORLD.rank == 0:
+            print("\n".join(names) if names else "(no benchmarks)")
+        return 0
+    if args.name not in names:
+        raise UsageError(f"unknown benchmark '{args.name}' (available: {', '.join(names)})")
+    script = BENCH_DIR / (args.name.replace("-", "_") + ".py")
+    argv = list(rest)
+    if args.out:
+        argv += ["--out", args.out]
+    for s in args.set or []:
+        argv += ["--set", s]
+    sys.argv = [str(script), *argv]
+    runpy.run_path(str(script), run_name="__main__")
+    return 0
+
+
+def cmd_params(args) -> int:
+    """Print the parameter registry (key, unit, default, validated range, source)."""
+    if MPI.COMM_WORLD.rank == 0:
+        for r in table():
+            rng = f"[{r['low']:g}, {r['high']:g}]" if r["unit"] or r["low"] != -float("inf") else ""
+            print(f"{r['key']:24s} {r['symbol']:10s} {str(r['default']):>14s} "
+                  f"{r['unit']:10s} {rng:22s} {r['source']}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    ap = argparse.ArgumentParser(prog="leuko", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="run a scene (default: the default scene)")
+    run.add_argument("scene", nargs="?", help="scene TOML file")
+    run.add_argument("--out", help="output folder (default results/<scene name>)")
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="override a scene value, e.g. parameters.wall_shear_stress=9")
+    run.add_argument("--dry-run", action="store_true",
+                     help="validate and print the scene, its parameters and derived numbers")
+
+    bench = sub.add_parser("bench", help="run a benchmark ('list' shows them)")
+    bench.add_argument("name")
+    bench.add_argument("--out")
+    bench.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+
+    sub.add_parser("params", help="the parameter registry")
+    for name in ("study", "report", "fit"):
+        p = sub.add_parser(name, help=f"{name} (not in this version)")
+        p.add_argument("rest", nargs=argparse.REMAINDER)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the exit status."""
+    argv = sys.argv[1:] if argv is None else argv
+    ap = build_parser()
+    args, rest = ap.parse_known_args(argv)
+    if rest and args.command != "bench":
+        ap.error(f"unrecognised arguments: {' '.join(rest)}")
+    try:
+        if args.command == "run":
+            return cmd_run(args)
+        if args.command == "bench":
+            return cmd_bench(args, rest)
+        if args.command == "params":
+            return cmd_params(args)
+        raise UsageError(f"'{args.command}' is not available in this version of dolfinx_leuko")
+    except (SceneError, ParameterError, UsageError) as e:
+        return _err(str(e))

@@ -1,0 +1,1 @@
+"""Pure physics: UFL expressions and plain functions; no function spaces, no PETSc."""

@@ -1,0 +1,100 @@
+"""Scene files: one TOML file says which physics are on, the parameters, resolution and outputs.
+
+A scene is read, overridden with ``--set dotted.key=value``, validated (pydantic for the
+structure, :mod:`dolfinx_leuko.params` for the physical parameters) and handed to the scene
+kind that runs it (:mod:`dolfinx_leuko.scenes`).
+"""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from dolfinx_leuko.params import ParameterError, Parameters, make_parameters
+
+KINDS = ("drag", "equilibrium", "adhesion", "peel")
+DEFAULT_SCENE = Path(__file__).parent / "scenes" / "default.toml"
+
+
+class SceneError(ValueError):
+    """A scene file that cannot be read or does not validate."""
+
+
+class Scene(BaseModel):
+    """The structure of a scene file; the tables beyond ``parameters`` belong to the kind."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    kind: Literal["drag", "equilibrium", "adhesion", "peel"]
+    name: str = ""
+    description: str = ""
+    parameters: dict[str, float | int | str] = Field(default_factory=dict)
+    geometry: dict[str, Any] = Field(default_factory=dict)
+    resolution: dict[str, Any] = Field(default_factory=dict)
+    solver: dict[str, Any] = Field(default_factory=dict)
+    time: dict[str, Any] = Field(default_factory=dict)
+    output: dict[str, Any] = Field(default_factory=dict)
+    source: str = ""
+
+    def physical(self) -> Parameters:
+        """The validated physical parameters in CGS."""
+        return make_parameters(self.parameters)
+
+
+def parse_value(text: str) -> Any:
+    """A ``--set`` value: a TOML literal if it reads as one (1e-9, true, [3, 6]), else a string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+    """Apply ``dotted.key=value`` overrides to a scene dictionary (returns a copy)."""
+    data = copy.deepcopy(data)
+    for item in overrides:
+        if "=" not in item:
+            raise SceneError(f"--set {item!r}: expected dotted.key=value")
+        key, text = item.split("=", 1)
+        parts = key.strip().split(".")
+        node = data
+        for p in parts[:-1]:
+            node = node.setdefault(p, {})
+            if not isinstance(node, dict):
+                raise SceneError(f"--set {item!r}: {p!r} is not a table")
+        node[parts[-1]] = parse_value(text.strip())
+    return data
+
+
+def load_scene(path: str | Path | None = None, overrides: list[str] | None = None) -> Scene:
+    """Read, override and validate a scene; ``None`` means the default scene.
+
+    Raises:
+        SceneError: with a message that names the file, the key and the problem.
+    """
+    path = Path(path) if path is not None else DEFAULT_SCENE
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise SceneError(f"scene file not found: {path}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise SceneError(f"{path}: not valid TOML: {e}") from None
+    data = apply_overrides(data, overrides or [])
+    data.setdefault("name", path.stem)
+    data["source"] = str(path)
+    try:
+        scene = Scene.model_validate(data)
+    except ValidationError as e:
+        msgs = "; ".join(
+            f"{'.'.join(map(str, err['loc']))}: {err['msg']}" for err in e.errors()
+        )
+        raise SceneError(f"{path}: {msgs}") from None
+    try:
+        scene.physical()
+    except ParameterError as e:
+        raise SceneError(f"{path}: {e}") from None
+    return scene

@@ -1,0 +1,30 @@
+"""Scene kinds: each a short composition of problems, read top to bottom like the paper.
+
+``RUNNERS`` maps a kind to the module that runs it; a kind not listed is not available in this
+version and is refused with a clear message.
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+
+from dolfinx_leuko.scene import Scene, SceneError
+
+RUNNERS: dict[str, str] = {}
+
+
+def describe(kind: str) -> str:
+    """Which module runs a kind (for --dry-run)."""
+    return RUNNERS.get(kind, "not available in this version")
+
+
+def run(scene: Scene, out: Path, comm) -> dict:
+    """Run a validated scene; returns its summary."""
+    if scene.kind not in RUNNERS:
+        avail = ", ".join(RUNNERS) or "none"
+        raise SceneError(
+            f"scene kind '{scene.kind}' is not available in this version (available: {avail})"
+        )
+    module = importlib.import_module(RUNNERS[scene.kind])
+    return module.run(scene, Path(out), comm)

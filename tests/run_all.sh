@@ -1,0 +1,29 @@
+#!/bin/sh
+# ./leuko test, inside the environment: the suite in serial, the parallel tests on 2 MPI ranks
+# (python3 -m mpi4py makes one failing rank abort all), then every demo in its fast mode.
+# Extra arguments go to pytest (e.g. ./leuko test -k shell).
+set -u
+cd "$LEUKO_REPO"
+status=0
+failed=""
+
+echo "== serial test suite"
+python3 -m pytest -p no:cacheprovider "$@" || { status=1; failed="$failed serial"; }
+
+echo "== parallel tests on 2 MPI ranks (rank 1 logs to /tmp/leuko-pytest-rank1.log)"
+mpirun -n 2 python3 -m mpi4py -m pytest -p no:cacheprovider -m "parallel and not launcher" "$@" ||
+    { status=1; failed="$failed parallel"; cat /tmp/leuko-pytest-rank1.log 2>/dev/null; }
+
+echo "== demos (fast mode)"
+for demo in demos/*.py; do
+    [ -e "$demo" ] || continue
+    echo "-- $demo"
+    if python3 "$demo" --fast --out "/tmp/leuko-demos/$(basename "$demo" .py)"; then
+        echo "demo passed: $demo"
+    else
+        status=1
+        failed="$failed $demo"
+    fi
+done
+[ $status -eq 0 ] && echo "== all passed" || echo "== FAILED:$failed"
+exit $status
