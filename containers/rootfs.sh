@@ -74,12 +74,14 @@ leuko_check_space() {
 leuko_check_network() {
     _mirror=$1
     _url="${_mirror%/}/dists/trixie/Release"
+    _msg="cannot reach the Debian mirror $_mirror (no network?): it is needed once, to build the environment"
     if command -v curl >/dev/null 2>&1; then
-        curl -fsS --max-time 20 -o /dev/null "$_url" 2>/dev/null ||
-            die "cannot reach the Debian mirror $_mirror (no network?): it is needed once, to build the environment"
+        curl -fsS --max-time 20 -o /dev/null "$_url" 2>/dev/null || die "$_msg"
     elif command -v wget >/dev/null 2>&1; then
-        wget -q -T 20 -O /dev/null "$_url" 2>/dev/null ||
-            die "cannot reach the Debian mirror $_mirror (no network?): it is needed once, to build the environment"
+        wget -q -T 20 -O /dev/null "$_url" 2>/dev/null || die "$_msg"
+    elif command -v python3 >/dev/null 2>&1; then
+        python3 -c 'import sys, urllib.request; urllib.request.urlopen(sys.argv[1], timeout=20)' \
+            "$_url" >/dev/null 2>&1 || die "$_msg"
     fi
 }
 
@@ -89,6 +91,16 @@ leuko_need_mmdebstrap() {
     say "installing mmdebstrap on the host (apt-get)"
     { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq mmdebstrap; } \
         >/dev/null 2>&1 || die "could not install mmdebstrap with apt-get (no network to the Debian mirror?)"
+}
+
+leuko_unshare() {
+    # A private mount namespace; inside a chroot (where / is no mount point) the namespace we
+    # are in is private already and the propagation cannot be changed.
+    if unshare --mount --propagation private true 2>/dev/null; then
+        unshare --mount --propagation private "$@"
+    else
+        unshare --mount --propagation unchanged "$@"
+    fi
 }
 
 _leuko_build_locked() {
@@ -111,8 +123,7 @@ _leuko_build_locked() {
     say "building the Debian trixie environment in $_root (a few minutes, once)"
     _include=$(leuko_packages | paste -sd, -)
     # In a private mount namespace: if the build is killed, its mounts vanish with it.
-    unshare --mount --propagation private \
-        $LEUKO_MMDEBSTRAP --variant=apt --include="$_include" trixie "$_tmp" "$_mirror" \
+    leuko_unshare $LEUKO_MMDEBSTRAP --variant=apt --include="$_include" trixie "$_tmp" "$_mirror" \
         >"$LEUKO_CACHE/build.log" 2>&1 ||
         die "mmdebstrap failed (log: $LEUKO_CACHE/build.log); nothing was installed"
     mkdir -p "$_tmp/var/cache/leuko"
