@@ -88,6 +88,29 @@ def _ureg():
     return ureg
 
 
+def quantity(name: str, value: Any, unit: str, low: float = -math.inf,
+             high: float = math.inf) -> float:
+    """A scene value (a number in ``unit`` or a string with units) in ``unit``, range-checked.
+
+    Raises:
+        ParameterError: naming ``name``, the value and the allowed range.
+    """
+    if isinstance(value, bool) or not isinstance(value, int | float | str):
+        raise ParameterError(f"{name} = {value!r}: expected a number [{unit}] or a string")
+    if isinstance(value, str):
+        try:
+            x = float(_ureg().Quantity(value).to(unit or "dimensionless").magnitude)
+        except Exception as e:
+            raise ParameterError(f"{name} = {value!r}: cannot read it as a quantity in "
+                                 f"{unit or 'no unit'} ({type(e).__name__}: {e})") from None
+    else:
+        x = float(value)
+    if not (math.isfinite(x) and low <= x <= high):
+        raise ParameterError(f"{name} = {x:g} {unit} is outside the validated range "
+                             f"[{low:g}, {high:g}] {unit}")
+    return x
+
+
 def to_cgs(key: str, value: Any) -> float | str:
     """Convert a scene value of parameter ``key`` to its CGS unit and check its range.
 

@@ -11,7 +11,9 @@ from pathlib import Path
 
 from dolfinx_leuko.scene import Scene, SceneError
 
-RUNNERS: dict[str, str] = {}
+RUNNERS: dict[str, str] = {
+    "drag": "dolfinx_leuko.scenes.drag",
+}
 
 
 def describe(kind: str) -> str:

@@ -1,0 +1,1 @@
+"""Geometry: cell shapes and gmsh meshes of the fluid domains (gmsh on rank 0 only)."""

@@ -1,0 +1,1 @@
+"""Outputs: summary JSON, CSV tables, plots, fields (written by rank 0 where serial)."""

@@ -1,0 +1,1 @@
+"""Problems: function spaces, functions, forms, solve() and outputs of each physics."""

@@ -1,0 +1,191 @@
+"""Blood flow in the channel past the adherent cell (eqs 14-17, Figs 3a, 5, 6).
+
+Nondimensional (:mod:`dolfinx_leuko.scaling`): lengths in R_c, velocity in τ_w R_c / μ,
+stress in τ_w, so μ = 1 and ρ = Re. The inlet profile u = (τ_w/μ) y (1 − y/D) (wall shear
+stress τ_w) becomes u = y (1 − y/D); no slip on both walls and on the cell; traction-free
+outlet. Forces per unit width are multiplied by the ring width w (paper) to give forces on the
+cell, in dyn; torques about O, the projection of the cell's centroid on the wall (eq 17).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from mpi4py import MPI
+
+import numpy as np
+
+import dolfinx
+import scifem
+import ufl
+from dolfinx import fem
+
+from dolfinx_leuko.geometry import channel
+from dolfinx_leuko.geometry.channel import ChannelSizes
+from dolfinx_leuko.geometry.shapes import Outline
+from dolfinx_leuko.params import Parameters
+from dolfinx_leuko.physics import fluid
+from dolfinx_leuko.problems.stationary_flow import FlowResult, StationaryFlow
+from dolfinx_leuko.scaling import reynolds_number
+
+
+@dataclass
+class DragResult:
+    """The exterior flow's answers for one cell shape, in nondimensional and CGS units."""
+
+    fx: float
+    fy: float
+    tz: float
+    fx_surface: float
+    fy_surface: float
+    tz_surface: float
+    pressure_drop_excess: float
+    pressure_difference_cell: float
+    peak_cell_shear: float
+    ndofs: int
+    flow: FlowResult
+    mesh_seconds: float
+    wall_table: dict = field(default_factory=dict)
+    cell_table: dict = field(default_factory=dict)
+
+    def cgs(self, p: Parameters) -> dict[str, float]:
+        """The summary entries in CGS (forces on the cell of width w; torques about O)."""
+        tau, R, w = p.wall_shear_stress, p.cell_radius, p.ring_width
+        return {
+            "drag_force_dyn": self.fx * tau * R * w,
+            "lift_force_dyn": self.fy * tau * R * w,
+            "torque_dyn_cm": self.tz * tau * R**2 * w,
+            "drag_force_surface_dyn": self.fx_surface * tau * R * w,
+            "torque_surface_dyn_cm": self.tz_surface * tau * R**2 * w,
+            "drag_per_shear_cm2": self.fx * R * w,
+            "torque_per_shear_cm3": self.tz * R**2 * w,
+            "pressure_drop_excess_dyn_cm2": self.pressure_drop_excess * tau,
+            "pressure_difference_cell_dyn_cm2": self.pressure_difference_cell * tau,
+            "peak_shear_ratio": self.peak_cell_shear,
+            "ndofs": self.ndofs,
+        }
+
+
+class ExteriorFlow:
+    """Steady Navier–Stokes outside the cell in the channel; one instance serves many shapes.
+
+    Args:
+        comm: communicator.
+        params: physical parameters (CGS).
+        degree: 2 (Taylor–Hood P2/P1) or 3 (P3/P2).
+        sizes: mesh sizes in units of R_c.
+        h_cut: gap (units of R_c) below which the contact wedges are cut.
+        cache: folder of cached .msh files (None: no cache).
+    """
+
+    def __init__(self, comm: MPI.Comm, params: Parameters, degree: int = 2,
+                 sizes: ChannelSizes | None = None, h_cut: float = 0.01,
+                 cache: Path | None = None):
+        self.comm = comm
+        self.params = params
+        self.sizes = sizes or ChannelSizes()
+        self.h_cut = h_cut
+        self.cache = cache
+        self.height = params.channel_height / params.cell_radius
+        self.re = reynolds_number(params)
+        self.flow = StationaryFlow(
+            comm, degree=degree, geometry_degree=self.sizes.order, viscous="laplacian",
+            body_tags={"cell": channel.CELL, "closure": channel.CLOSURE}, prefix="exterior_")
+
+    def inflow(self, x):
+        """u = y (1 − y/D): the Poiseuille profile with unit wall shear stress."""
+        return np.vstack([x[1] * (1.0 - x[1] / self.height), np.zeros_like(x[0])])
+
+    def solve(self, outline: Outline, context: str = "exterior flow",
+              tables: bool = True) -> DragResult:
+        """Mesh the channel around ``outline``, solve, and compute the outputs."""
+        t0 = time.perf_counter()
+        meshed = channel.channel_mesh(outline, self.height, self.sizes, self.comm, self.cache)
+        t_mesh = time.perf_counter() - t0
+        H = self.height
+        noslip = {channel.WALL: None, channel.TOP: None, channel.CELL: None,
+                  channel.CLOSURE: None}
+        self.flow.set_mesh(meshed, mu=1.0, rho=self.re, dirichlet={channel.INLET: self.inflow,
+                                                                   **noslip})
+        res = self.flow.solve(context=context)
+        origin = (outline.centroid[0], 0.0)
+        f = self.flow.body_force([channel.CELL, channel.CLOSURE], origin)
+        # pressure drop: inlet mean minus outlet mean, minus the cell-free Poiseuille drop
+        u, p = self.flow.w.split()
+        ft = meshed.facet_tags
+        ds = ufl.Measure("ds", domain=meshed.mesh, subdomain_data=ft)
+
+        def mean(expr, tag):
+            val = fem.assemble_scalar(fem.form(expr * ds(tag)))
+            ln = fem.assemble_scalar(fem.form(1.0 * ds(tag)))
+            return self.comm.allreduce(val, op=MPI.SUM) / self.comm.allreduce(ln, op=MPI.SUM)
+
+        length = 42.0
+        dp_total = mean(p, channel.INLET) - mean(p, channel.OUTLET)
+        dp_excess = dp_total - 2.0 * length / H
+        result = DragResult(
+            fx=f["fx"], fy=f["fy_surface"], tz=f["tz"], fx_surface=f["fx_surface"],
+            fy_surface=f["fy_surface"], tz_surface=f["tz_surface"],
+            pressure_drop_excess=dp_excess, pressure_difference_cell=0.0, peak_cell_shear=0.0,
+            ndofs=self.flow.ndofs(), flow=res, mesh_seconds=t_mesh)
+        if tables:
+            self._tables(outline, result)
+        return result
+
+    def _stress(self):
+        """σ(u, p) interpolated into discontinuous P(k-1) tensors (exact on straight cells)."""
+        msh = self.flow.mesh
+        u, p = ufl.split(self.flow.w)
+        k = self.flow.degree - 1
+        T = fem.functionspace(msh, ("DG", k, (2, 2)))
+        sig = fem.Function(T)
+        sig.interpolate(fem.Expression(fluid.cauchy_stress(u, p, 1.0),
+                                       T.element.interpolation_points()))
+        return sig
+
+    def _tables(self, outline: Outline, result: DragResult) -> None:
+        """Stresses along the wall and the cell surface (Fig 5), in units of τ_w."""
+        sig = self._stress()
+        eps = 1e-7
+        # wall, upstream and downstream of the cell: shear σ_xy, pressure −σ_yy
+        xs = np.concatenate([np.linspace(-16.0, outline.start[0], 300),
+                             np.linspace(outline.end[0], 26.0, 400)])
+        pts = np.column_stack([xs, np.full_like(xs, eps)])
+        s = scifem.evaluate_function(sig, pts).reshape(-1, 2, 2)
+        result.wall_table = {"x": xs, "shear": s[:, 0, 1], "normal": s[:, 1, 1]}
+        # cell surface: traction on the cell, split into normal and tangential parts
+        xy = outline.sample(600)
+        d = np.gradient(xy, axis=0)
+        tang = d / np.linalg.norm(d, axis=1)[:, None]
+        # the outline runs trailing -> over the top -> leading (clockwise): the normal out of
+        # the cell (into the fluid) is the tangent turned to the left... check by the top point
+        nrm = np.column_stack([-tang[:, 1], tang[:, 0]])
+        top = np.argmax(xy[:, 1])
+        if nrm[top, 1] < 0:
+            nrm = -nrm
+        pts = xy + 1e-6 * nrm
+        s = scifem.evaluate_function(sig, pts).reshape(-1, 2, 2)
+        trac = np.einsum("nij,nj->ni", s, nrm)
+        sarc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))])
+        normal = np.einsum("ni,ni->n", trac, nrm)
+        shear = np.einsum("ni,ni->n", trac, tang)
+        pressure = -0.5 * (s[:, 0, 0] + s[:, 1, 1])
+        result.cell_table = {"s": sarc, "x": xy[:, 0], "y": xy[:, 1], "normal": normal,
+                             "shear": shear, "pressure": pressure}
+        result.peak_cell_shear = float(np.max(np.abs(shear)))
+        result.pressure_difference_cell = float(pressure.max() - pressure.min())
+
+    def write_fields(self, path: Path) -> None:
+        """Velocity and pressure (in units of τ_w R_c/μ and τ_w) as VTX for ParaView."""
+        msh = self.flow.mesh
+        k = self.flow.degree
+        V = fem.functionspace(msh, ("Lagrange", k, (2,)))
+        Q = fem.functionspace(msh, ("Lagrange", k))
+        uh = fem.Function(V, name="velocity")
+        ph = fem.Function(Q, name="pressure")
+        uh.interpolate(self.flow.w.sub(0))
+        ph.interpolate(self.flow.w.sub(1))
+        with dolfinx.io.VTXWriter(self.comm, str(path), [uh, ph], engine="BP4") as vtx:
+            vtx.write(0.0)

@@ -1,0 +1,180 @@
+"""The ``drag`` scene: exterior flow around a prescribed rigid cell shape (Figs 5, 6, 7).
+
+Scene tables:
+
+``[geometry]``
+    ``shape`` = "cap" | "circle" | "ellipse" | "points";
+    ``contact_length`` (cap; default ``parameters.initial_contact_length``);
+    ``aspect`` (ellipse: H_c/W_c, at the enclosed area of ``parameters.area_rule``);
+    ``center_height`` (circle); ``points`` (a CSV file of x, y in cm, or columns x, y of a
+    shell state); ``h_cut`` (gap below which the wedges are cut, default 0.04 µm).
+``[resolution]``
+    ``level`` (0, 1, 2, ...: every mesh size halves per level; default 1); ``degree`` (2 or 3).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict
+
+import numpy as np
+
+from dolfinx_leuko.geometry import shapes
+from dolfinx_leuko.geometry.channel import ChannelSizes
+from dolfinx_leuko.io import plots
+from dolfinx_leuko.io.tables import provenance, write_csv, write_json
+from dolfinx_leuko.params import ParameterError, quantity
+from dolfinx_leuko.problems.exterior_flow import ExteriorFlow
+from dolfinx_leuko.scene import Scene, SceneError
+
+
+class DragGeometry(BaseModel):
+    """The ``[geometry]`` table of a drag scene (lengths in cm or strings with units)."""
+
+    model_config = ConfigDict(extra="forbid")
+    shape: Literal["cap", "circle", "ellipse", "points"] = "cap"
+    contact_length: float | str | None = None
+    aspect: float | None = None
+    center_height: float | str | None = None
+    points: str | None = None
+    h_cut: float | str = "0.04 um"
+
+
+class DragResolution(BaseModel):
+    """The ``[resolution]`` table of a drag scene."""
+
+    model_config = ConfigDict(extra="forbid")
+    level: int = 1
+    degree: Literal[2, 3] = 2
+
+
+def goldman(p) -> dict[str, float]:
+    """Goldman, Cox & Brenner (1967): rigid sphere of radius R_c touching the wall in shear.
+
+    F = 1.7005 · 6π μ a² γ̇ and T = 0.944 · 4π μ a³ γ̇ with μ γ̇ = τ_w (the paper's Fig 6).
+    """
+    a, tau = p.cell_radius, p.wall_shear_stress
+    return {"goldman_drag_force_dyn": 1.7005 * 6.0 * math.pi * a**2 * tau,
+            "goldman_torque_dyn_cm": 0.944 * 4.0 * math.pi * a**3 * tau}
+
+
+def outline_of(scene: Scene, geo: DragGeometry, p) -> shapes.Outline:
+    """The cell outline in units of R_c."""
+    R = p.cell_radius
+    h_cut = quantity("geometry.h_cut", geo.h_cut, "cm", 1e-8, 0.2 * R) / R
+    try:
+        if geo.shape == "cap":
+            lc = (geo.contact_length if geo.contact_length is not None
+                  else p.initial_contact_length)
+            lc = quantity("geometry.contact_length", lc, "cm", 0.0, 1.99 * R)
+            return shapes.cap(lc / R, h_cut)
+        if geo.shape == "circle":
+            ch = geo.center_height
+            ch = None if ch is None else quantity("geometry.center_height", ch, "cm", 0, 2 * R) / R
+            return shapes.circle(h_cut, center_height=ch)
+        if geo.shape == "ellipse":
+            if geo.aspect is None:
+                raise SceneError("geometry.aspect (H_c/W_c) is needed for shape = 'ellipse'")
+            return shapes.ellipse(geo.aspect, h_cut, area=p.reference_area / R**2)
+        if geo.points is None:
+            raise SceneError("geometry.points (a CSV file of x, y in cm) is needed")
+        path = Path(geo.points)
+        if not path.is_absolute() and scene.source:
+            path = Path(scene.source).parent / path
+        xy = np.loadtxt(path, delimiter=",", comments="#", ndmin=2, usecols=(0, 1),
+                        skiprows=_header_rows(path))
+        return shapes.from_points(xy / R, h_cut)
+    except shapes.ShapeError as e:
+        raise SceneError(str(e)) from None
+    except OSError as e:
+        raise SceneError(f"geometry.points: {e}") from None
+
+
+def _header_rows(path: Path) -> int:
+    with path.open() as f:
+        for i, line in enumerate(f):
+            s = line.strip()
+            if s and not s.startswith("#"):
+                try:
+                    float(s.split(",")[0])
+                    return i
+                except ValueError:
+                    return i + 1
+    return 0
+
+
+def run(scene: Scene, out: Path, comm) -> dict:
+    """Solve the exterior flow around the scene's cell and write the outputs to ``out``."""
+    t_start = time.perf_counter()
+    try:
+        geo = DragGeometry.model_validate(scene.geometry)
+        resol = DragResolution.model_validate(scene.resolution)
+    except Exception as e:
+        raise SceneError(f"{scene.source}: {e}") from None
+    p = scene.physical()
+    try:
+        outline = outline_of(scene, geo, p)
+    except ParameterError as e:
+        raise SceneError(str(e)) from None
+    R = p.cell_radius
+    h_cut = outline.start[1]
+    sizes = ChannelSizes(wedge=max(h_cut, 0.0025)).refined(2.0**resol.level)
+    if comm.rank == 0:
+        print(f"leuko: drag scene '{scene.name}': {geo.shape} cell, tau_w = "
+              f"{p.wall_shear_stress:g} dyn/cm^2, level {resol.level}, P{resol.degree}/"
+              f"P{resol.degree - 1}, {comm.size} rank(s)", flush=True)
+    flow = ExteriorFlow(comm, p, degree=resol.degree, sizes=sizes, h_cut=h_cut)
+    res = flow.solve(outline, context=f"scene '{scene.name}'")
+    cgs = res.cgs(p)
+    tau = p.wall_shear_stress
+    summary = {
+        "scene": scene.name,
+        "kind": "drag",
+        **cgs,
+        **goldman(p),
+        "drag_force_per_width_dyn_cm": res.fx * tau * R,
+        "shape_height_um": outline.height * R * 1e4,
+        "shape_width_um": outline.width * R * 1e4,
+        "shape_ratio": outline.height / outline.width,
+        "cut_points_um": [c * R * 1e4 for c in (*outline.start, *outline.end)],
+        "h_cut_um": h_cut * R * 1e4,
+        "reynolds_number": flow.re,
+        "newton_iterations": res.flow.newton.iterations,
+        "newton_history": res.flow.newton.history,
+        "mesh_s": res.mesh_seconds,
+        "solve_s": res.flow.timings.solve,
+        "wall_time_s": time.perf_counter() - t_start,
+        "ranks": comm.size,
+        "parameters": p.values,
+        "provenance": provenance(),
+        "notes": "lift_force_dyn depends on the absolute pressure level: the flat contact "
+                 "patch under the cell is not wetted (DESIGN.md 2.2)",
+    }
+    out.mkdir(parents=True, exist_ok=True) if comm.rank == 0 else None
+    wt, ct = res.wall_table, res.cell_table
+    write_csv(out / "wall_stress.csv", {"x_um": wt["x"] * R * 1e4,
+                                        "shear_over_tau_w": wt["shear"],
+                                        "normal_over_tau_w": wt["normal"]}, comm,
+              header="stresses on the wall y = 0 in units of tau_w (shear: sigma_xy)")
+    write_csv(out / "cell_stress.csv", {"s_um": ct["s"] * R * 1e4, "x_um": ct["x"] * R * 1e4,
+                                        "y_um": ct["y"] * R * 1e4,
+                                        "normal_over_tau_w": ct["normal"],
+                                        "shear_over_tau_w": ct["shear"],
+                                        "pressure_over_tau_w": ct["pressure"]}, comm,
+              header="traction of the fluid on the cell surface, from the trailing cut point "
+                     "over the top, in units of tau_w")
+    flow.write_fields(out / "exterior_flow.bp")
+    write_json(out / "summary.json", summary, comm)
+    if comm.rank == 0:
+        plots.stress_along_wall_and_cell(out / "stress.png", wt, ct, R * 1e4,
+                                         title=f"{scene.name}: tau_w = {tau:g} dyn/cm^2")
+        print(f"leuko: F_s = {cgs['drag_force_dyn']:.4e} dyn (Goldman sphere "
+              f"{summary['goldman_drag_force_dyn']:.4e}), T_z = {cgs['torque_dyn_cm']:.4e} "
+              f"dyn cm, tau_max/tau_w = {cgs['peak_shear_ratio']:.3f}, "
+              f"{res.ndofs} dofs, {summary['wall_time_s']:.1f} s -> {out}", flush=True)
+    flow.flow.destroy()
+    return summary

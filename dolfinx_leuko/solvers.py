@@ -1,0 +1,135 @@
+"""Solver plumbing: PETSc linear solvers with checked converged reasons, and a Newton loop.
+
+Every solve checks PETSc's converged reason; a failure raises :class:`SolverError` carrying
+the context (scene, step), the residual history and PETSc's reason, so that a caller can cut
+its step or report it — it is never silently accepted.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from mpi4py import MPI
+from petsc4py import PETSc
+
+import dolfinx.fem.petsc as fem_petsc
+from dolfinx import fem
+
+_KSP_REASONS = {v: k for k, v in PETSc.KSP.ConvergedReason.__dict__.items()
+                if isinstance(v, int)}
+
+
+class SolverError(RuntimeError):
+    """A linear or nonlinear solve that did not converge."""
+
+    def __init__(self, message: str, history: list[float] | None = None,
+                 reason: str = "", context: str = ""):
+        self.history = list(history or [])
+        self.reason = reason
+        self.context = context
+        hist = ", ".join(f"{r:.3e}" for r in self.history)
+        super().__init__(f"{context + ': ' if context else ''}{message}"
+                         f"{' (' + reason + ')' if reason else ''}"
+                         f"{'; residual history [' + hist + ']' if hist else ''}")
+
+
+def ksp_reason(ksp: PETSc.KSP) -> str:
+    """PETSc's converged reason as a name."""
+    return _KSP_REASONS.get(ksp.getConvergedReason(), str(ksp.getConvergedReason()))
+
+
+def direct_solver(comm: MPI.Comm, prefix: str, solver: str = "mumps",
+                  krylov: str = "preonly", rtol: float = 1e-12) -> PETSc.KSP:
+    """A KSP with an LU factorisation (MUMPS by default) as its preconditioner.
+
+    ``krylov = "gmres"`` makes the factor a preconditioner for another operator (e.g. the
+    Stokes factor for the Navier–Stokes Jacobian at small Re); then ``reuse`` the factor.
+    """
+    ksp = PETSc.KSP().create(comm)
+    ksp.setOptionsPrefix(prefix)
+    ksp.setType(krylov)
+    pc = ksp.getPC()
+    pc.setType("lu")
+    pc.setFactorSolverType(solver)
+    if krylov != "preonly":
+        ksp.setTolerances(rtol=rtol, atol=1e-14, max_it=200)
+        ksp.setGMRESRestart(200) if krylov == "gmres" else None
+    ksp.setFromOptions()
+    return ksp
+
+
+def solve_linear(ksp: PETSc.KSP, b: PETSc.Vec, x: PETSc.Vec, context: str = "") -> int:
+    """Solve and check the converged reason; returns the iteration count."""
+    ksp.solve(b, x)
+    r = ksp.getConvergedReason()
+    if r <= 0:
+        raise SolverError("linear solve failed", reason=ksp_reason(ksp), context=context)
+    x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+    return ksp.getIterationNumber()
+
+
+@dataclass
+class NewtonResult:
+    """What a Newton solve did: residual norms (the first is the initial residual)."""
+
+    iterations: int
+    history: list[float] = field(default_factory=list)
+    linear_iterations: list[int] = field(default_factory=list)
+
+
+def newton(residual: fem.Form, jacobian: fem.Form, u: fem.Function, bcs: list,
+           ksp: PETSc.KSP, preconditioner: PETSc.Mat | None = None, rtol: float = 1e-10,
+           atol: float = 1e-12, max_it: int = 25, context: str = "",
+           on_iterate: Callable | None = None) -> NewtonResult:
+    """Newton's method for F(u) = 0 with Dirichlet conditions ``bcs`` on ``u``.
+
+    Converged when ‖F‖ ≤ max(atol, rtol ‖F₀‖) (the residual with the Dirichlet rows set to
+    the boundary-value mismatch). ``preconditioner``: a fixed matrix whose factor the KSP
+    reuses (e.g. Stokes), instead of factorising every Jacobian.
+    """
+    V = u.function_space
+    A = fem_petsc.create_matrix(jacobian)
+    b = fem_petsc.create_vector(residual)
+    du = fem_petsc.create_vector(residual)
+    x = u.x.petsc_vec
+    res = NewtonResult(0)
+    try:
+        if preconditioner is not None:
+            ksp.setOperators(A, preconditioner)
+            ksp.getPC().setReusePreconditioner(True)
+        else:
+            ksp.setOperators(A)
+        for it in range(max_it + 1):
+            with b.localForm() as bl:
+                bl.set(0.0)
+            fem_petsc.assemble_vector(b, residual)
+            fem_petsc.apply_lifting(b, [jacobian], [bcs], x0=[x], alpha=-1.0)
+            b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+            fem_petsc.set_bc(b, bcs, x, -1.0)
+            norm = b.norm()
+            res.history.append(norm)
+            if on_iterate is not None:
+                on_iterate(it, norm)
+            if norm != norm:  # NaN
+                raise SolverError("Newton residual is NaN", res.history, context=context)
+            if norm <= max(atol, rtol * res.history[0]):
+                res.iterations = it
+                return res
+            if it == max_it:
+                break
+            A.zeroEntries()
+            fem_petsc.assemble_matrix(A, jacobian, bcs=bcs)
+            A.assemble()
+            b.scale(-1.0)
+            res.linear_iterations.append(
+                solve_linear(ksp, b, du, context=f"{context} Newton step {it + 1}"))
+            x.axpy(1.0, du)
+            x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+        raise SolverError(f"Newton did not converge in {max_it} iterations", res.history,
+                          context=context)
+    finally:
+        A.destroy()
+        b.destroy()
+        du.destroy()
+        del V
