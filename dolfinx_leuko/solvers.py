@@ -7,6 +7,7 @@ its step or report it — it is never silently accepted.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -76,6 +77,8 @@ class NewtonResult:
     iterations: int
     history: list[float] = field(default_factory=list)
     linear_iterations: list[int] = field(default_factory=list)
+    assembly_s: float = 0.0
+    solve_s: float = 0.0
 
 
 def newton(residual: fem.Form, jacobian: fem.Form, u: fem.Function, bcs: list,
@@ -101,6 +104,7 @@ def newton(residual: fem.Form, jacobian: fem.Form, u: fem.Function, bcs: list,
         else:
             ksp.setOperators(A)
         for it in range(max_it + 1):
+            t0 = time.perf_counter()
             with b.localForm() as bl:
                 bl.set(0.0)
             fem_petsc.assemble_vector(b, residual)
@@ -108,6 +112,7 @@ def newton(residual: fem.Form, jacobian: fem.Form, u: fem.Function, bcs: list,
             b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
             fem_petsc.set_bc(b, bcs, x, -1.0)
             norm = b.norm()
+            res.assembly_s += time.perf_counter() - t0
             res.history.append(norm)
             if on_iterate is not None:
                 on_iterate(it, norm)
@@ -118,12 +123,16 @@ def newton(residual: fem.Form, jacobian: fem.Form, u: fem.Function, bcs: list,
                 return res
             if it == max_it:
                 break
+            t0 = time.perf_counter()
             A.zeroEntries()
             fem_petsc.assemble_matrix(A, jacobian, bcs=bcs)
             A.assemble()
             b.scale(-1.0)
+            t1 = time.perf_counter()
+            res.assembly_s += t1 - t0
             res.linear_iterations.append(
                 solve_linear(ksp, b, du, context=f"{context} Newton step {it + 1}"))
+            res.solve_s += time.perf_counter() - t1
             x.axpy(1.0, du)
             x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
         raise SolverError(f"Newton did not converge in {max_it} iterations", res.history,

@@ -8,10 +8,10 @@ status=0
 failed=""
 
 echo "== serial test suite"
-python3 -m pytest -p no:cacheprovider "$@" || { status=1; failed="$failed serial"; }
+python3 -m pytest -p no:cacheprovider --color=no "$@" || { status=1; failed="$failed serial"; }
 
 echo "== parallel tests on 2 MPI ranks (rank 1 logs to /tmp/leuko-pytest-rank1.log)"
-mpirun -n 2 python3 -m mpi4py -m pytest -p no:cacheprovider -m "parallel and not launcher" "$@" ||
+mpirun -n 2 python3 -m mpi4py -m pytest -p no:cacheprovider --color=no -m "parallel and not launcher" "$@" ||
     { status=1; failed="$failed parallel"; cat /tmp/leuko-pytest-rank1.log 2>/dev/null; }
 
 echo "== demos (fast mode)"

@@ -205,11 +205,11 @@ class StationaryFlow:
         tm.solve += time.perf_counter() - t0
         if stokes_only:
             return FlowResult(NewtonResult(0, [0.0]), tm)
-        t0 = time.perf_counter()
         pre = self.P if self.newton_pc == "stokes" else None
         res = newton(self.F, self.J, self.w, self.bcs, self.ksp, preconditioner=pre,
                      rtol=rtol, atol=1e-13, context=f"{context} Navier-Stokes")
-        tm.solve += time.perf_counter() - t0
+        tm.assembly += res.assembly_s
+        tm.solve += res.solve_s
         return FlowResult(res, tm)
 
     # -- outputs -----------------------------------------------------------------------------

@@ -53,13 +53,17 @@ class DragResolution(BaseModel):
 
 
 def goldman(p) -> dict[str, float]:
-    """Goldman, Cox & Brenner (1967): rigid sphere of radius R_c touching the wall in shear.
+    """Goldman, Cox & Brenner (1967): rigid sphere of radius a = R_c touching the wall in shear.
 
-    F = 1.7005 · 6π μ a² γ̇ and T = 0.944 · 4π μ a³ γ̇ with μ γ̇ = τ_w (the paper's Fig 6).
+    F = 1.7005 · 6π μ a² γ̇ and, about the sphere's centre, T_C = −0.944 · 4π μ a³ γ̇ with
+    μ γ̇ = τ_w (negative: clockwise, the sign convention of T_z here). About O, the contact
+    point below the centre, T_O = T_C − a F (the drag acts at the height a).
     """
     a, tau = p.cell_radius, p.wall_shear_stress
-    return {"goldman_drag_force_dyn": 1.7005 * 6.0 * math.pi * a**2 * tau,
-            "goldman_torque_dyn_cm": 0.944 * 4.0 * math.pi * a**3 * tau}
+    force = 1.7005 * 6.0 * math.pi * a**2 * tau
+    torque_c = -0.944 * 4.0 * math.pi * a**3 * tau
+    return {"goldman_drag_force_dyn": force, "goldman_torque_center_dyn_cm": torque_c,
+            "goldman_torque_dyn_cm": torque_c - a * force}
 
 
 def outline_of(scene: Scene, geo: DragGeometry, p) -> shapes.Outline:

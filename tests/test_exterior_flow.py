@@ -1,0 +1,225 @@
+"""Exterior flow: exact Poiseuille outlet, Couette torque, DFG 2D-1, the cell's drag."""
+
+import math
+
+from mpi4py import MPI
+
+import numpy as np
+import pytest
+
+import dolfinx
+import ufl
+from dolfinx import fem
+
+from dolfinx_leuko.geometry import shapes
+from dolfinx_leuko.geometry.channel import CELL, CLOSURE, ChannelSizes
+from dolfinx_leuko.geometry.dfg import TAGS, dfg_mesh
+from dolfinx_leuko.geometry.mesher import Meshed, to_dolfinx
+from dolfinx_leuko.params import make_parameters
+from dolfinx_leuko.problems import stationary_flow
+from dolfinx_leuko.problems.exterior_flow import ExteriorFlow
+from dolfinx_leuko.problems.stationary_flow import StationaryFlow
+
+CD_REF = 5.57953523384
+
+
+def rectangle(comm, L=4.0, H=1.0, n=8):
+    msh = dolfinx.mesh.create_rectangle(comm, [[0, 0], [L, H]], [4 * n, n],
+                                        dolfinx.mesh.CellType.triangle)
+    fdim = 1
+    msh.topology.create_connectivity(fdim, 2)
+    marks = [(1, lambda x: np.isclose(x[0], 0)), (2, lambda x: np.isclose(x[0], L)),
+             (3, lambda x: np.isclose(x[1], 0) | np.isclose(x[1], H))]
+    facets, values = [], []
+    for tag, f in marks:
+        e = dolfinx.mesh.locate_entities_boundary(msh, fdim, f)
+        facets.append(e)
+        values.append(np.full_like(e, tag))
+    facets, values = np.concatenate(facets), np.concatenate(values)
+    order = np.argsort(facets)
+    ft = dolfinx.mesh.meshtags(msh, fdim, facets[order], values[order])
+    return Meshed(msh, None, ft, {"inlet": 1, "outlet": 2, "walls": 3})
+
+
+@pytest.mark.parallel
+@pytest.mark.parametrize("viscous", ["laplacian", "symmetric"])
+def test_poiseuille_do_nothing_outlet(viscous):
+    """The do-nothing outlet is exact for Poiseuille flow with the Laplacian form only."""
+    comm = MPI.COMM_WORLD
+    m = rectangle(comm)
+    flow = StationaryFlow(comm, geometry_degree=1, viscous=viscous, prefix=f"pois_{viscous}_")
+    exact = lambda x: np.vstack([x[1] * (1 - x[1]), 0 * x[0]])  # noqa: E731
+    flow.set_mesh(m, mu=1.0, rho=1.0, dirichlet={1: exact, 3: None})
+    res = flow.solve()
+    assert res.newton.history[-1] < 1e-11
+    u = flow.w.sub(0).collapse()
+    ue = fem.Function(u.function_space)
+    ue.interpolate(exact)
+    err = math.sqrt(comm.allreduce(fem.assemble_scalar(fem.form(
+        ufl.inner(u - ue, u - ue) * ufl.dx)), op=MPI.SUM))
+    if viscous == "laplacian":
+        assert err < 1e-11
+    else:
+        assert err > 1e-3  # the symmetric form's natural outlet condition is not do-nothing
+    flow.destroy()
+
+
+def annulus(comm, r1=1.0, r2=2.0, h=0.1):
+    def build(gmsh):
+        geo = gmsh.model.geo
+        c = geo.addPoint(0, 0, 0)
+        loops = []
+        for r in (r2, r1):
+            p = [geo.addPoint(r * math.cos(a), r * math.sin(a), 0, h)
+                 for a in (0, math.pi / 2, math.pi, 3 * math.pi / 2)]
+            arcs = [geo.addCircleArc(p[i], c, p[(i + 1) % 4]) for i in range(4)]
+            loops.append((geo.addCurveLoop(arcs), arcs))
+        s = geo.addPlaneSurface([loops[0][0], loops[1][0]])
+        geo.synchronize()
+        gmsh.model.addPhysicalGroup(2, [s], 1)
+        gmsh.model.addPhysicalGroup(1, loops[0][1], 1)  # outer
+        gmsh.model.addPhysicalGroup(1, loops[1][1], 2)  # inner
+        gmsh.option.setNumber("Mesh.MeshSizeMax", h)
+    return to_dolfinx(build, comm, 2, {"outer": 1, "inner": 2}, key="annulus")
+
+
+@pytest.mark.parallel
+def test_couette_torque_needs_the_symmetric_form():
+    """Rotating inner cylinder: T = 4π μ ω r1² r2² / (r2² − r1²) (= 16.755 for 1, 2).
+
+    Where the boundary moves, only the symmetric form gives the true traction; the
+    Laplacian form's torque is wrong (DESIGN.md §2.2: 10.47 instead of 16.76).
+    """
+    comm = MPI.COMM_WORLD
+    m = annulus(comm)
+    exact = 4 * math.pi * 1.0 * 1.0 * 4.0 / (4.0 - 1.0)
+    torques = {}
+    for viscous in ("symmetric", "laplacian"):
+        flow = StationaryFlow(comm, viscous=viscous, body_tags={"inner": 2},
+                              prefix=f"couette_{viscous}_")
+        spin = lambda x: np.vstack([-x[1], x[0]])  # noqa: E731  ω = 1
+        flow.set_mesh(m, mu=1.0, rho=0.0, dirichlet={2: spin, 1: None})
+        flow.solve(stokes_only=True)
+        f = flow.body_force([2], (0.0, 0.0))
+        # the fluid resists the rotation: torque on the cylinder is -T
+        torques[viscous] = -f["tz"]
+        assert abs(f["fx"]) < 1e-4 and abs(f["fy"]) < 1e-4
+        flow.destroy()
+    assert torques["symmetric"] == pytest.approx(exact, rel=1e-4)
+    assert abs(torques["laplacian"] - exact) > 0.3 * exact
+
+
+def dfg_drag(level, degree, comm):
+    m = dfg_mesh(level, comm)
+    flow = StationaryFlow(comm, degree=degree, body_tags={"cylinder": 5}, newton_pc="jacobian",
+                          prefix=f"tdfg{degree}_")
+    inflow = lambda x: np.vstack([1.2 * x[1] * (0.41 - x[1]) / 0.41**2, 0 * x[0]])  # noqa
+    flow.set_mesh(m, mu=1e-3, rho=1.0, dirichlet={TAGS["inlet"]: inflow, TAGS["walls"]: None,
+                                                  TAGS["cylinder"]: None})
+    res = flow.solve()
+    f = flow.body_force([5], (0.2, 0.2))
+    flow.destroy()
+    return 2 * f["fx"] / (0.04 * 0.1), res
+
+
+def test_dfg_drag_converges():
+    """c_D of DFG 2D-1 converges to the reference with P2/P1 (rate > 2 per halving)."""
+    comm = MPI.COMM_WORLD
+    errs = []
+    for lev in (0, 1, 2):
+        cd, res = dfg_drag(lev, 2, comm)
+        errs.append(abs(cd - CD_REF))
+        # Newton converges quadratically: each residual below the square of the previous
+        # one (in units of the first), until round-off
+        h = np.array(res.newton.history) / res.newton.history[0]
+        assert all(b < max(10 * a * a, 1e-11) for a, b in zip(h[1:-1], h[2:]))
+    assert errs[2] < 1e-4
+    assert errs[0] / errs[1] > 4 and errs[1] / errs[2] > 4
+    cd3, _ = dfg_drag(1, 3, comm)
+    assert abs(cd3 - CD_REF) < 3e-5
+
+
+@pytest.mark.parallel
+def test_dfg_serial_equals_parallel():
+    """The same c_D on all ranks as on one (to solver tolerance)."""
+    if MPI.COMM_WORLD.size == 1:
+        pytest.skip("needs 2 ranks")
+    cd_par, _ = dfg_drag(1, 2, MPI.COMM_WORLD)
+    cd_ser, _ = dfg_drag(1, 2, MPI.COMM_SELF)
+    assert cd_par == pytest.approx(cd_ser, rel=1e-9)
+
+
+def cap_flow(comm, level=1, h_cut_um=0.04, lc_um=2.0):
+    p = make_parameters()
+    R = p.cell_radius * 1e4
+    sizes = ChannelSizes(wedge=h_cut_um / R).refined(2.0**level)
+    flow = ExteriorFlow(comm, p, sizes=sizes, h_cut=h_cut_um / R)
+    res = flow.solve(shapes.cap(lc_um / R, h_cut_um / R), tables=False)
+    flow.flow.destroy()
+    return res, flow
+
+
+def test_cap_drag_converged_and_insensitive_to_the_wedge_cut():
+    """F_s on the Table 1 cap (L_c = 2 µm, D = 30 µm): volume vs surface method, mesh
+    convergence, insensitivity to h_cut, and an independent prototype's value
+    F_s/(τ_w w) = 64.8909 µm (DESIGN.md §4) = 16.2227 in units of R_c."""
+    comm = MPI.COMM_WORLD
+    r1, _ = cap_flow(comm, level=1)
+    r2, _ = cap_flow(comm, level=2)
+    assert abs(r2.fx - r1.fx) < 1e-4 * r2.fx
+    assert abs(r2.fx - r2.fx_surface) < 2e-5 * r2.fx
+    assert abs(r2.tz - r2.tz_surface) < 1e-4 * abs(r2.tz)
+    r_cut, _ = cap_flow(comm, level=2, h_cut_um=0.02)
+    assert abs(r_cut.fx - r2.fx) < 1e-4 * r2.fx
+    assert r2.fx == pytest.approx(64.8909 / 4.0, rel=1e-4)
+    # the excess pressure drop is positive and of the paper's size (5-16 dyn/cm² at τ_w 3-9)
+    assert 1.0 < r2.pressure_drop_excess < 3.0
+
+
+def test_forms_compiled_once_across_meshes():
+    """A second shape reuses the compiled forms (no JIT) and gives a different drag."""
+    comm = MPI.COMM_WORLD
+    before = len(stationary_flow._CACHE)
+    r1, f1 = cap_flow(comm, level=0, lc_um=2.0)
+    mid = len(stationary_flow._CACHE)
+    r2, f2 = cap_flow(comm, level=0, lc_um=3.0)
+    assert len(stationary_flow._CACHE) == mid <= before + 1
+    assert f2.flow.compile_seconds < 0.01
+    assert r2.fx < r1.fx  # a flatter cap obstructs less
+
+
+@pytest.mark.parallel
+def test_cap_drag_serial_equals_parallel():
+    if MPI.COMM_WORLD.size == 1:
+        pytest.skip("needs 2 ranks")
+    rp, _ = cap_flow(MPI.COMM_WORLD, level=0)
+    rs, _ = cap_flow(MPI.COMM_SELF, level=0)
+    assert rp.fx == pytest.approx(rs.fx, rel=1e-9)
+    assert rp.tz == pytest.approx(rs.tz, rel=1e-9)
+
+
+def test_goldman_sphere_exceeds_the_ring():
+    """Fig 6: the Goldman sphere's drag is larger than the 2D ring's (× w) for Table 1."""
+    from dolfinx_leuko.scenes.drag import goldman
+
+    p = make_parameters()
+    r, _ = cap_flow(MPI.COMM_WORLD, level=0)
+    g = goldman(p)
+    assert g["goldman_drag_force_dyn"] == pytest.approx(
+        1.7005 * 6 * math.pi * (4e-4) ** 2 * 6.0, rel=1e-12)
+    assert r.cgs(p)["drag_force_dyn"] < g["goldman_drag_force_dyn"]
+
+
+def test_cell_and_closure_tags_are_present():
+    comm = MPI.COMM_WORLD
+    from dolfinx_leuko.geometry.channel import channel_mesh
+
+    m = channel_mesh(shapes.cap(0.5, 0.01), 7.5, ChannelSizes(), comm)
+    tags = set(comm.allreduce(set(np.unique(m.facet_tags.values).tolist()), op=MPI.BOR))
+    assert {CELL, CLOSURE} <= tags
+    # the cell boundary length equals the exact arc length of the cut circle (curved cells)
+    ds = ufl.Measure("ds", domain=m.mesh, subdomain_data=m.facet_tags)
+    length = comm.allreduce(fem.assemble_scalar(fem.form(1.0 * ds(CELL))), op=MPI.SUM)
+    o = shapes.cap(0.5, 0.01)
+    ts, te = o._angles()
+    assert length == pytest.approx(ts - te, rel=1e-6)
