@@ -24,7 +24,7 @@ from mpi4py import MPI
 
 import numpy as np
 
-import scifem
+from dolfinx import fem
 
 from dolfinx_leuko.geometry.dfg import TAGS, dfg_mesh
 from dolfinx_leuko.io import plots
@@ -42,6 +42,22 @@ def inflow(x):
     return np.vstack([4.0 * UMAX * x[1] * (H - x[1]) / H**2, np.zeros_like(x[0])])
 
 
+def point_value(p, x) -> float:
+    """The value of a continuous function at a mesh vertex (the two Δp points are vertices
+    of the cylinder in ``dfg_2d1.geo``), read from its dof: no point location on curved cells.
+    """
+    dofs = fem.locate_dofs_geometrical(
+        p.function_space, lambda y: np.isclose(y[0], x[0]) & np.isclose(y[1], x[1]))
+    n_owned = p.function_space.dofmap.index_map.size_local
+    own = dofs[dofs < n_owned]
+    comm = p.function_space.mesh.comm
+    vals = comm.allgather(p.x.array[own].tolist())
+    vals = [v for vs in vals for v in vs]
+    if len(vals) != 1:
+        raise RuntimeError(f"the point {x} is not a single mesh vertex ({len(vals)} dofs)")
+    return float(vals[0])
+
+
 def solve_dolfinx(level: int, degree: int, comm) -> dict:
     """One DOLFINx solve at a level; coefficients and the split of the wall time."""
     t0 = time.perf_counter()
@@ -53,8 +69,7 @@ def solve_dolfinx(level: int, degree: int, comm) -> dict:
                                                 TAGS["cylinder"]: None})
     res = flow.solve(context=f"DFG 2D-1 level {level}")
     f = flow.body_force([TAGS["cylinder"]], (0.2, 0.2))
-    p = flow.w.sub(1).collapse()
-    pa, pb = scifem.evaluate_function(p, np.array([[0.15, 0.2], [0.25, 0.2]])).ravel()
+    pa, pb = (point_value(flow.w.sub(1).collapse(), x) for x in ((0.15, 0.2), (0.25, 0.2)))
     wall = time.perf_counter() - t0
     flow.destroy()
     scale = 2.0 / (UBAR**2 * DIAM)
@@ -153,7 +168,7 @@ def main():
     out.mkdir(parents=True, exist_ok=True)
     t_ours = time_at_error(results[2], args.target) if 2 in results else None
     t_peer = time_at_error(peer, args.target) if peer else None
-    ratio = t_peer / t_ours if t_ours and t_peer else None
+    ratio = t_ours / t_peer if t_ours and t_peer else None
     doc = {"reference": REFERENCE, "target_error": args.target, "ranks": comm.size,
            "levels": results.get(2, []),
            "levels_p3": results.get(3, []),
@@ -173,7 +188,7 @@ def main():
                 else str(r.get(c, "")) for c in cols) + " |")
     lines.append("")
     lines.append(f"time to c_D error {args.target:g}: dolfinx {t_ours}, freefem {t_peer}, "
-                 f"ratio freefem/dolfinx = {ratio}")
+                 f"ratio dolfinx/freefem = {ratio}")
     (out / "table.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     series = {f"dolfinx P{k}/P{k - 1}": (np.array([r["wall_s"] for r in rows]),

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from mpi4py import MPI
 
+from dolfinx_leuko.io.tables import write_json
 from dolfinx_leuko.params import ParameterError, table
 from dolfinx_leuko.scene import SceneError, load_scene
 
@@ -54,17 +55,19 @@ def cmd_run(args) -> int:
 
     scene = load_scene(args.scene, args.set)
     comm = MPI.COMM_WORLD
-    if args.dry_run:
-        if comm.rank == 0:
-            report = {
-                "scene": scene.model_dump(),
-                "parameters": scene.physical().values,
-                "derived": derived_numbers(scene),
-                "runner": scenes.describe(scene.kind),
-            }
-            print(json.dumps(report, indent=2, default=str))
-        return 0
     out = Path(args.out or Path("results") / scene.name)
+    if args.dry_run:
+        report = {
+            "scene": scene.model_dump(),
+            "parameters": scene.physical().values,
+            "derived": derived_numbers(scene),
+            "runner": scenes.describe(scene.kind),
+            "dry_run": True,
+        }
+        if comm.rank == 0:
+            print(json.dumps(report, indent=2, default=str))
+        write_json(out / "summary.json", report, comm)
+        return 0
     scenes.run(scene, out, comm)
     return 0
 
@@ -142,3 +145,12 @@ def main(argv: list[str] | None = None) -> int:
         raise UsageError(f"'{args.command}' is not available in this version of dolfinx_leuko")
     except (SceneError, ParameterError, UsageError) as e:
         return _err(str(e))
+    except Exception:
+        # an unexpected error on some ranks only would leave the others waiting: abort all
+        if MPI.COMM_WORLD.size > 1:
+            import traceback
+
+            traceback.print_exc()
+            sys.stderr.flush()
+            MPI.COMM_WORLD.Abort(1)
+        raise

@@ -25,7 +25,11 @@ class SceneError(ValueError):
 
 
 class Scene(BaseModel):
-    """The structure of a scene file; the tables beyond ``parameters`` belong to the kind."""
+    """The structure of a scene file; the tables beyond ``parameters`` belong to the kind.
+
+    ``[parameters]`` (DESIGN.md §3), ``[shape]`` (the cell's shape), ``[mesh]`` (resolution:
+    ``level`` ...), ``[solver]``, ``[time]``, ``[output]``.
+    """
 
     model_config = ConfigDict(extra="forbid")
 
@@ -33,8 +37,8 @@ class Scene(BaseModel):
     name: str = ""
     description: str = ""
     parameters: dict[str, float | int | str] = Field(default_factory=dict)
-    geometry: dict[str, Any] = Field(default_factory=dict)
-    resolution: dict[str, Any] = Field(default_factory=dict)
+    shape: dict[str, Any] = Field(default_factory=dict)
+    mesh: dict[str, Any] = Field(default_factory=dict)
     solver: dict[str, Any] = Field(default_factory=dict)
     time: dict[str, Any] = Field(default_factory=dict)
     output: dict[str, Any] = Field(default_factory=dict)
@@ -43,6 +47,32 @@ class Scene(BaseModel):
     def physical(self) -> Parameters:
         """The validated physical parameters in CGS."""
         return make_parameters(self.parameters)
+
+
+def to_toml(data: dict[str, Any]) -> str:
+    """A scene dictionary as TOML (scalars and lists first, then one table per dict)."""
+
+    def val(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, int | float):
+            return repr(float(v)) if isinstance(v, float) else str(v)
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(v, list | tuple):
+            return "[" + ", ".join(val(x) for x in v) + "]"
+        if v is None:
+            return '""'
+        raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+    lines, tables = [], []
+    for k, v in data.items():
+        (tables if isinstance(v, dict) else lines).append((k, v))
+    out = [f"{k} = {val(v)}" for k, v in lines]
+    for k, v in tables:
+        out += ["", f"[{k}]"] + [f"{kk} = {val(vv)}" for kk, vv in v.items()
+                                if not isinstance(vv, dict)]
+    return "\n".join(out) + "\n"
 
 
 def parse_value(text: str) -> Any:

@@ -20,7 +20,7 @@ from mpi4py import MPI
 import numpy as np
 
 from dolfinx_leuko.geometry.mesher import Meshed, to_dolfinx
-from dolfinx_leuko.geometry.shapes import Outline
+from dolfinx_leuko.geometry.shapes import Outline, ShapeError
 
 # physical tags of the channel mesh
 FLUID = 1
@@ -82,6 +82,7 @@ def channel_key(outline: Outline, height: float, sizes: ChannelSizes) -> str:
         "b": outline.b,
         "points": np.round(outline.points, 12).tolist(),
         "height": height,
+        "closed": outline.closed,
         "sizes": asdict(sizes),
     }
     return hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()[:16]
@@ -93,41 +94,54 @@ def build_channel(gmsh, outline: Outline, height: float, sizes: ChannelSizes,
     geo = gmsh.model.geo
     x_in, x_out = x_centre - 16.0, x_centre + 26.0
     (xs, ys), (xe, ye) = outline.start, outline.end
+    if outline.height >= height - 2.0 * sizes.cell:
+        raise ShapeError(f"the cell (height {outline.height:g} R_c) does not fit in the channel "
+                         f"(parameters.channel_height = {height:g} R_c)")
+    model = gmsh.model
     p_in0 = geo.addPoint(x_in, 0.0, 0.0)
-    p_fl = geo.addPoint(xs, 0.0, 0.0)
-    p_s = geo.addPoint(xs, ys, 0.0)
-    p_e = geo.addPoint(xe, ye, 0.0)
-    p_fr = geo.addPoint(xe, 0.0, 0.0)
     p_out0 = geo.addPoint(x_out, 0.0, 0.0)
     p_out1 = geo.addPoint(x_out, height, 0.0)
     p_in1 = geo.addPoint(x_in, height, 0.0)
-    wall_up = geo.addLine(p_in0, p_fl)
-    clos_l = geo.addLine(p_fl, p_s)
-    if outline.kind == "ellipse":
-        cell = _ellipse_pieces(geo, outline, p_s, p_e)
-    else:
-        inner = [geo.addPoint(x, y, 0.0) for x, y in outline.points[1:-1]]
-        cell = [geo.addSpline([p_s, *inner, p_e])]
-    clos_r = geo.addLine(p_e, p_fr)
-    wall_down = geo.addLine(p_fr, p_out0)
     outlet = geo.addLine(p_out0, p_out1)
     top = geo.addLine(p_out1, p_in1)
     inlet = geo.addLine(p_in1, p_in0)
-    loop = geo.addCurveLoop([wall_up, clos_l, *cell, clos_r, wall_down, outlet, top, inlet])
-    surf = geo.addPlaneSurface([loop])
+    if outline.closed:  # a free cell: a hole in the channel
+        wall = [geo.addLine(p_in0, p_out0)]
+        p_s = geo.addPoint(xs, ys, 0.0)
+        cell = _ellipse_pieces(geo, outline, p_s, p_s)
+        closures, corners = [], []
+        outer = geo.addCurveLoop([wall[0], outlet, top, inlet])
+        surf = geo.addPlaneSurface([outer, geo.addCurveLoop(cell)])
+    else:
+        p_fl = geo.addPoint(xs, 0.0, 0.0)
+        p_s = geo.addPoint(xs, ys, 0.0)
+        p_e = geo.addPoint(xe, ye, 0.0)
+        p_fr = geo.addPoint(xe, 0.0, 0.0)
+        wall_up = geo.addLine(p_in0, p_fl)
+        clos_l = geo.addLine(p_fl, p_s)
+        if outline.kind == "ellipse":
+            cell = _ellipse_pieces(geo, outline, p_s, p_e)
+        else:
+            inner = [geo.addPoint(x, y, 0.0) for x, y in outline.points[1:-1]]
+            cell = [geo.addSpline([p_s, *inner, p_e])]
+        clos_r = geo.addLine(p_e, p_fr)
+        wall_down = geo.addLine(p_fr, p_out0)
+        wall, closures, corners = [wall_up, wall_down], [clos_l, clos_r], [p_s, p_e, p_fl, p_fr]
+        loop = geo.addCurveLoop([wall_up, clos_l, *cell, clos_r, wall_down, outlet, top, inlet])
+        surf = geo.addPlaneSurface([loop])
     geo.synchronize()
-    model = gmsh.model
     model.addPhysicalGroup(2, [surf], FLUID, "fluid")
     model.addPhysicalGroup(1, [inlet], INLET, "inlet")
     model.addPhysicalGroup(1, [outlet], OUTLET, "outlet")
-    model.addPhysicalGroup(1, [wall_up, wall_down], WALL, "wall")
+    model.addPhysicalGroup(1, wall, WALL, "wall")
     model.addPhysicalGroup(1, [top], TOP, "top")
     model.addPhysicalGroup(1, cell, CELL, "cell")
-    model.addPhysicalGroup(1, [clos_l, clos_r], CLOSURE, "closure")
+    if closures:
+        model.addPhysicalGroup(1, closures, CLOSURE, "closure")
     # size fields: fine at the cell, finer at the wedge cuts, growing away
     f = model.mesh.field
     d_cell = f.add("Distance")
-    f.setNumbers(d_cell, "CurvesList", [*cell, clos_l, clos_r])
+    f.setNumbers(d_cell, "CurvesList", [*cell, *closures])
     f.setNumber(d_cell, "Sampling", 400)
     t_cell = f.add("Threshold")
     f.setNumber(t_cell, "InField", d_cell)
@@ -135,16 +149,19 @@ def build_channel(gmsh, outline: Outline, height: float, sizes: ChannelSizes,
     f.setNumber(t_cell, "SizeMax", sizes.far)
     f.setNumber(t_cell, "DistMin", 0.0)
     f.setNumber(t_cell, "DistMax", sizes.growth)
-    d_w = f.add("Distance")
-    f.setNumbers(d_w, "PointsList", [p_s, p_e, p_fl, p_fr])
-    t_w = f.add("Threshold")
-    f.setNumber(t_w, "InField", d_w)
-    f.setNumber(t_w, "SizeMin", sizes.wedge)
-    f.setNumber(t_w, "SizeMax", sizes.far)
-    f.setNumber(t_w, "DistMin", 2.0 * max(ys, ye))
-    f.setNumber(t_w, "DistMax", 2.0 * max(ys, ye) + 40.0 * sizes.cell)
+    fields = [t_cell]
+    if corners:
+        d_w = f.add("Distance")
+        f.setNumbers(d_w, "PointsList", corners)
+        t_w = f.add("Threshold")
+        f.setNumber(t_w, "InField", d_w)
+        f.setNumber(t_w, "SizeMin", sizes.wedge)
+        f.setNumber(t_w, "SizeMax", sizes.far)
+        f.setNumber(t_w, "DistMin", 2.0 * max(ys, ye))
+        f.setNumber(t_w, "DistMax", 2.0 * max(ys, ye) + 40.0 * sizes.cell)
+        fields.append(t_w)
     m = f.add("Min")
-    f.setNumbers(m, "FieldsList", [t_cell, t_w])
+    f.setNumbers(m, "FieldsList", fields)
     f.setAsBackgroundMesh(m)
     gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
     gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)

@@ -39,6 +39,7 @@ def to_dolfinx(build: Callable, comm: MPI.Comm, order: int, tags: dict[str, int]
     t0 = time.perf_counter()
     path = Path(cache) / f"{key}.msh" if cache is not None and key else None
     hit = False
+    error = None
     if comm.rank == 0:
         gmsh.initialize(["-noenv"], readConfigFiles=False)
         gmsh.option.setNumber("General.Terminal", 0)
@@ -58,9 +59,12 @@ def to_dolfinx(build: Callable, comm: MPI.Comm, order: int, tags: dict[str, int]
                     tmp = path.with_suffix(f".tmp{os.getpid()}.msh")
                     gmsh.write(str(tmp))
                     tmp.replace(path)
-        except Exception:
+        except Exception as e:  # raised on every rank below, so that none waits forever
             gmsh.finalize()
-            raise
+            error = e
+    error = comm.bcast(error, root=0)
+    if error is not None:
+        raise error
     try:
         msh, ct, ft = gmshio.model_to_mesh(gmsh.model, comm, 0, gdim=2)
     finally:

@@ -27,7 +27,8 @@ class Outline:
     """The wetted outline of the cell, from the trailing cut point over the top to the leading.
 
     Attributes:
-        start, end: the trailing (upstream, smaller x) and leading cut points, y = h_cut.
+        start, end: the trailing (upstream, smaller x) and leading cut points, y = h_cut
+            (for a free cell, ``closed``, both are its leftmost point).
         kind: ``"ellipse"`` (exact arc of an axis-aligned ellipse, a circle if a == b) or
             ``"spline"``.
         center, a, b: the ellipse (kind ``"ellipse"``).
@@ -45,6 +46,7 @@ class Outline:
     points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     area: float = 0.0
     centroid: tuple[float, float] = (0.0, 0.0)
+    closed: bool = False
 
     @property
     def height(self) -> float:
@@ -57,7 +59,7 @@ class Outline:
     def width(self) -> float:
         """W_c: the projection length of the cell on the wall."""
         if self.kind == "ellipse":
-            if self.center[1] >= 0.0:
+            if self.center[1] >= 0.0 or self.closed:
                 return 2.0 * self.a
             return abs(self.end[0] - self.start[0])
         return float(np.ptp(self.points[:, 0]))
@@ -73,6 +75,8 @@ class Outline:
 
     def _angles(self) -> tuple[float, float]:
         """Parametric angles of the trailing and leading cut points (trailing > leading)."""
+        if self.closed:
+            return math.pi, -math.pi
         cx, cy = self.center
         ts = math.atan2((self.start[1] - cy) / self.b, (self.start[0] - cx) / self.a)
         te = math.atan2((self.end[1] - cy) / self.b, (self.end[0] - cx) / self.a)
@@ -81,15 +85,19 @@ class Outline:
         return ts, te
 
 
-def _ellipse_on_wall(a: float, b: float, cy: float, h_cut: float, cx: float = 0.0) -> Outline:
-    """An axis-aligned ellipse with centre (cx, cy), cut by the wall and at height h_cut."""
-    if cy - b >= h_cut:
-        raise ShapeError(
-            f"the cell's lowest point is {cy - b:g} R_c above the wall, above h_cut = "
-            f"{h_cut:g}: a free cell needs no wedge cut (not supported for drag on the wall)"
-        )
-    if cy + b <= h_cut:
-        raise ShapeError("the cell lies below h_cut")
+def _ellipse_on_wall(a: float, b: float, cy: float, h_cut: float, cx: float = 0.0,
+                     cut_by_wall: bool = False) -> Outline:
+    """An axis-aligned ellipse with centre (cx, cy), cut by the wall and at height h_cut.
+
+    ``cut_by_wall``: the ellipse may reach below y = 0 (a cap, flattened by the wall).
+    """
+    if cy - b < -1e-12 and not cut_by_wall:
+        raise ShapeError(f"the cell's centre height {cy:g} R_c is below its half height {b:g}: "
+                         "it would cross the wall y = 0")
+    if cy - b >= h_cut:  # a free cell: a hole in the channel, no wedges
+        area = math.pi * a * b
+        return Outline(start=(cx - a, cy), end=(cx - a, cy), kind="ellipse", center=(cx, cy),
+                       a=a, b=b, area=area, centroid=(cx, cy), closed=True)
     # cut points where y = h_cut
     s = math.sqrt(max(0.0, 1.0 - ((h_cut - cy) / b) ** 2))
     start = (cx - a * s, h_cut)
@@ -117,7 +125,7 @@ def cap(contact_length: float, h_cut: float, radius: float = 1.0) -> Outline:
     if not 0.0 <= contact_length < 2.0 * radius:
         raise ShapeError(f"geometry.contact_length = {contact_length:g} R_c must be in [0, 2R)")
     cy = math.sqrt(radius**2 - (0.5 * contact_length) ** 2)
-    return _ellipse_on_wall(radius, radius, cy, h_cut)
+    return _ellipse_on_wall(radius, radius, cy, h_cut, cut_by_wall=True)
 
 
 def circle(h_cut: float, radius: float = 1.0, center_height: float | None = None) -> Outline:
@@ -150,6 +158,10 @@ def from_points(xy: np.ndarray, h_cut: float) -> Outline:
     if np.allclose(xy[0], xy[-1]):
         xy = xy[:-1]
     x, y = xy[:, 0], xy[:, 1]
+    if y.min() < -1e-9:
+        raise ShapeError(f"the outline crosses the wall: its lowest point is y = {y.min():g} R_c")
+    if _self_intersects(xy):
+        raise ShapeError("the outline intersects itself")
     signed = 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)
     if signed < 0:  # make it counter-clockwise
         xy = xy[::-1]
@@ -185,6 +197,28 @@ def from_points(xy: np.ndarray, h_cut: float) -> Outline:
         pts = pts[::-1]
     return Outline(start=tuple(pts[0]), end=tuple(pts[-1]), kind="spline", points=pts,
                    area=area_full, centroid=(float(cx), float(cyc)))
+
+
+def _self_intersects(xy: np.ndarray) -> bool:
+    """Whether a closed polygon has two non-adjacent edges that cross."""
+    p, q = xy, np.roll(xy, -1, axis=0)
+    n = len(xy)
+
+    def orient(a, b, c):
+        return np.sign((b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1])
+                       - (b[..., 1] - a[..., 1]) * (c[..., 0] - a[..., 0]))
+
+    for i in range(n):
+        j = np.arange(i + 2, n if i > 0 else n - 1)
+        if len(j) == 0:
+            continue
+        d1 = orient(p[i], q[i], p[j])
+        d2 = orient(p[i], q[i], q[j])
+        d3 = orient(p[j], q[j], p[i][None, :])
+        d4 = orient(p[j], q[j], q[i][None, :])
+        if np.any((d1 * d2 < 0) & (d3 * d4 < 0)):
+            return True
+    return False
 
 
 def make_outline(geometry: dict, h_cut: float, reference_area: float) -> Outline:

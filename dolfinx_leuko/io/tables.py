@@ -56,3 +56,18 @@ def write_csv(path: Path, columns: dict[str, np.ndarray], comm, header: str = ""
     with path.open("w") as f:
         f.write(comments + ",".join(names) + "\n")
         np.savetxt(f, data, delimiter=",", fmt="%.10g")
+
+
+def write_resolved(out: Path, scene, tables: dict, comm) -> None:
+    """The scene as resolved (defaults filled in, parameters in CGS) as ``scene.toml``."""
+    from dolfinx_leuko.scene import to_toml
+
+    data = scene.model_dump()
+    data.update({k: {kk: vv for kk, vv in v.items() if vv is not None}
+                 for k, v in tables.items()})
+    data["parameters"] = dict(scene.physical().values)
+    if comm.rank == 0:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "scene.toml").write_text(
+            "# the scene as resolved by dolfinx_leuko (defaults filled in; CGS units)\n"
+            + to_toml(data))

@@ -22,6 +22,7 @@ import scifem
 import ufl
 from dolfinx import fem
 
+from dolfinx_leuko.forms import FormTemplate
 from dolfinx_leuko.geometry import channel
 from dolfinx_leuko.geometry.channel import ChannelSizes
 from dolfinx_leuko.geometry.shapes import Outline
@@ -61,11 +62,14 @@ class DragResult:
             "torque_surface_dyn_cm": self.tz_surface * tau * R**2 * w,
             "drag_per_shear_cm2": self.fx * R * w,
             "torque_per_shear_cm3": self.tz * R**2 * w,
-            "pressure_drop_excess_dyn_cm2": self.pressure_drop_excess * tau,
+            "pressure_drop_cell_dyn_cm2": self.pressure_drop_excess * tau,
             "pressure_difference_cell_dyn_cm2": self.pressure_difference_cell * tau,
-            "peak_shear_ratio": self.peak_cell_shear,
+            "peak_cell_shear_ratio": self.peak_cell_shear,
             "ndofs": self.ndofs,
         }
+
+
+_PRESSURE_FORMS: dict = {}
 
 
 class ExteriorFlow:
@@ -93,6 +97,16 @@ class ExteriorFlow:
         self.flow = StationaryFlow(
             comm, degree=degree, geometry_degree=self.sizes.order, viscous="laplacian",
             body_tags={"cell": channel.CELL, "closure": channel.CLOSURE}, prefix="exterior_")
+        # mean pressure on inlet and outlet (for the pressure drop), compiled once
+        key = ("pressure-ends", id(self.flow.templates))
+        if key not in _PRESSURE_FORMS:
+            tp = self.flow.templates
+            dom = tp.w.ufl_function_space().ufl_domain()
+            ds = ufl.Measure("ds", domain=dom)
+            pw = ufl.split(tp.w)[1]
+            _PRESSURE_FORMS[key] = [FormTemplate(comm, pw * ds(t))
+                                    for t in (channel.INLET, channel.OUTLET)]
+        self._pressure_templates = _PRESSURE_FORMS[key]
 
     def inflow(self, x):
         """u = y (1 − y/D): the Poiseuille profile with unit wall shear stress."""
@@ -113,18 +127,12 @@ class ExteriorFlow:
         origin = (outline.centroid[0], 0.0)
         f = self.flow.body_force([channel.CELL, channel.CLOSURE], origin)
         # pressure drop: inlet mean minus outlet mean, minus the cell-free Poiseuille drop
-        u, p = self.flow.w.split()
-        ft = meshed.facet_tags
-        ds = ufl.Measure("ds", domain=meshed.mesh, subdomain_data=ft)
-
-        def mean(expr, tag):
-            val = fem.assemble_scalar(fem.form(expr * ds(tag)))
-            ln = fem.assemble_scalar(fem.form(1.0 * ds(tag)))
-            return self.comm.allreduce(val, op=MPI.SUM) / self.comm.allreduce(ln, op=MPI.SUM)
-
+        # 2 τ_w L / D (units of τ_w, lengths in R_c)
+        ends = [self.comm.allreduce(fem.assemble_scalar(
+            t.create([], meshed.mesh, {self.flow.templates.w: self.flow.w}, {},
+                     meshed.facet_tags)), op=MPI.SUM) / H for t in self._pressure_templates]
         length = 42.0
-        dp_total = mean(p, channel.INLET) - mean(p, channel.OUTLET)
-        dp_excess = dp_total - 2.0 * length / H
+        dp_excess = (ends[0] - ends[1]) - 2.0 * length / H
         result = DragResult(
             fx=f["fx"], fy=f["fy_surface"], tz=f["tz"], fx_surface=f["fx_surface"],
             fy_surface=f["fy_surface"], tz_surface=f["tz_surface"],

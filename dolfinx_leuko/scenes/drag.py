@@ -2,14 +2,15 @@
 
 Scene tables:
 
-``[geometry]``
-    ``shape`` = "cap" | "circle" | "ellipse" | "points";
+``[shape]``
+    ``type`` = "cap" | "circle" | "ellipse" | "points";
     ``contact_length`` (cap; default ``parameters.initial_contact_length``);
     ``aspect`` (ellipse: H_c/W_c, at the enclosed area of ``parameters.area_rule``);
-    ``center_height`` (circle); ``points`` (a CSV file of x, y in cm, or columns x, y of a
-    shell state); ``h_cut`` (gap below which the wedges are cut, default 0.04 µm).
-``[resolution]``
-    ``level`` (0, 1, 2, ...: every mesh size halves per level; default 1); ``degree`` (2 or 3).
+    ``center_height`` (circle: resting on the wall if absent, free above it if given);
+    ``points`` (a CSV file of x, y in cm, e.g. the shape table of another scene).
+``[mesh]``
+    ``level`` (0, 1, 2, ...: every mesh size halves per level; default 1); ``degree`` (2 or 3);
+    ``h_cut`` (gap below which the contact wedges are cut, default 0.04 µm).
 """
 
 from __future__ import annotations
@@ -19,37 +20,37 @@ import time
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 
 import numpy as np
 
 from dolfinx_leuko.geometry import shapes
 from dolfinx_leuko.geometry.channel import ChannelSizes
 from dolfinx_leuko.io import plots
-from dolfinx_leuko.io.tables import provenance, write_csv, write_json
+from dolfinx_leuko.io.tables import provenance, write_csv, write_json, write_resolved
 from dolfinx_leuko.params import ParameterError, quantity
 from dolfinx_leuko.problems.exterior_flow import ExteriorFlow
 from dolfinx_leuko.scene import Scene, SceneError
 
 
-class DragGeometry(BaseModel):
-    """The ``[geometry]`` table of a drag scene (lengths in cm or strings with units)."""
+class DragShape(BaseModel):
+    """The ``[shape]`` table of a drag scene (lengths in cm or strings with units)."""
 
     model_config = ConfigDict(extra="forbid")
-    shape: Literal["cap", "circle", "ellipse", "points"] = "cap"
+    type: Literal["cap", "circle", "ellipse", "points"] = "cap"
     contact_length: float | str | None = None
     aspect: float | None = None
     center_height: float | str | None = None
     points: str | None = None
-    h_cut: float | str = "0.04 um"
 
 
-class DragResolution(BaseModel):
-    """The ``[resolution]`` table of a drag scene."""
+class DragMesh(BaseModel):
+    """The ``[mesh]`` table of a drag scene."""
 
     model_config = ConfigDict(extra="forbid")
-    level: int = 1
+    level: int = Field(1, ge=0, le=6)
     degree: Literal[2, 3] = 2
+    h_cut: float | str = "0.04 um"
 
 
 def goldman(p) -> dict[str, float]:
@@ -66,26 +67,30 @@ def goldman(p) -> dict[str, float]:
             "goldman_torque_dyn_cm": torque_c - a * force}
 
 
-def outline_of(scene: Scene, geo: DragGeometry, p) -> shapes.Outline:
+def outline_of(scene: Scene, geo: DragShape, mesh: DragMesh, p) -> shapes.Outline:
     """The cell outline in units of R_c."""
     R = p.cell_radius
-    h_cut = quantity("geometry.h_cut", geo.h_cut, "cm", 1e-8, 0.2 * R) / R
+    h_cut = quantity("mesh.h_cut", mesh.h_cut, "cm", 1e-8, 0.2 * R) / R
     try:
-        if geo.shape == "cap":
+        if geo.type == "cap":
             lc = (geo.contact_length if geo.contact_length is not None
                   else p.initial_contact_length)
-            lc = quantity("geometry.contact_length", lc, "cm", 0.0, 1.99 * R)
+            lc = quantity("shape.contact_length", lc, "cm", 0.0, 1.99 * R)
             return shapes.cap(lc / R, h_cut)
-        if geo.shape == "circle":
+        if geo.type == "circle":
             ch = geo.center_height
-            ch = None if ch is None else quantity("geometry.center_height", ch, "cm", 0, 2 * R) / R
+            if ch is not None:
+                ch = quantity("shape.center_height", ch, "cm", 0, p.channel_height) / R
+                if ch < 1.0:
+                    raise SceneError(f"shape.center_height = {ch * R:g} cm is below the cell "
+                                     f"radius {R:g} cm: the circle would cross the wall")
             return shapes.circle(h_cut, center_height=ch)
-        if geo.shape == "ellipse":
+        if geo.type == "ellipse":
             if geo.aspect is None:
-                raise SceneError("geometry.aspect (H_c/W_c) is needed for shape = 'ellipse'")
+                raise SceneError("shape.aspect (H_c/W_c) is needed for shape = 'ellipse'")
             return shapes.ellipse(geo.aspect, h_cut, area=p.reference_area / R**2)
         if geo.points is None:
-            raise SceneError("geometry.points (a CSV file of x, y in cm) is needed")
+            raise SceneError("shape.points (a CSV file of x, y in cm) is needed")
         path = Path(geo.points)
         if not path.is_absolute() and scene.source:
             path = Path(scene.source).parent / path
@@ -95,7 +100,7 @@ def outline_of(scene: Scene, geo: DragGeometry, p) -> shapes.Outline:
     except shapes.ShapeError as e:
         raise SceneError(str(e)) from None
     except OSError as e:
-        raise SceneError(f"geometry.points: {e}") from None
+        raise SceneError(f"shape.points: {e}") from None
 
 
 def _header_rows(path: Path) -> int:
@@ -115,24 +120,27 @@ def run(scene: Scene, out: Path, comm) -> dict:
     """Solve the exterior flow around the scene's cell and write the outputs to ``out``."""
     t_start = time.perf_counter()
     try:
-        geo = DragGeometry.model_validate(scene.geometry)
-        resol = DragResolution.model_validate(scene.resolution)
+        geo = DragShape.model_validate(scene.shape)
+        resol = DragMesh.model_validate(scene.mesh)
     except Exception as e:
         raise SceneError(f"{scene.source}: {e}") from None
     p = scene.physical()
     try:
-        outline = outline_of(scene, geo, p)
+        outline = outline_of(scene, geo, resol, p)
     except ParameterError as e:
         raise SceneError(str(e)) from None
     R = p.cell_radius
     h_cut = outline.start[1]
     sizes = ChannelSizes(wedge=max(h_cut, 0.0025)).refined(2.0**resol.level)
     if comm.rank == 0:
-        print(f"leuko: drag scene '{scene.name}': {geo.shape} cell, tau_w = "
+        print(f"leuko: drag scene '{scene.name}': {geo.type} cell, tau_w = "
               f"{p.wall_shear_stress:g} dyn/cm^2, level {resol.level}, P{resol.degree}/"
               f"P{resol.degree - 1}, {comm.size} rank(s)", flush=True)
     flow = ExteriorFlow(comm, p, degree=resol.degree, sizes=sizes, h_cut=h_cut)
-    res = flow.solve(outline, context=f"scene '{scene.name}'")
+    try:
+        res = flow.solve(outline, context=f"scene '{scene.name}'")
+    except shapes.ShapeError as e:
+        raise SceneError(str(e)) from None
     cgs = res.cgs(p)
     tau = p.wall_shear_stress
     summary = {
@@ -173,12 +181,13 @@ def run(scene: Scene, out: Path, comm) -> dict:
                      "over the top, in units of tau_w")
     flow.write_fields(out / "exterior_flow.bp")
     write_json(out / "summary.json", summary, comm)
+    write_resolved(out, scene, {"shape": geo.model_dump(), "mesh": resol.model_dump()}, comm)
     if comm.rank == 0:
         plots.stress_along_wall_and_cell(out / "stress.png", wt, ct, R * 1e4,
                                          title=f"{scene.name}: tau_w = {tau:g} dyn/cm^2")
         print(f"leuko: F_s = {cgs['drag_force_dyn']:.4e} dyn (Goldman sphere "
               f"{summary['goldman_drag_force_dyn']:.4e}), T_z = {cgs['torque_dyn_cm']:.4e} "
-              f"dyn cm, tau_max/tau_w = {cgs['peak_shear_ratio']:.3f}, "
+              f"dyn cm, tau_max/tau_w = {cgs['peak_cell_shear_ratio']:.3f}, "
               f"{res.ndofs} dofs, {summary['wall_time_s']:.1f} s -> {out}", flush=True)
     flow.flow.destroy()
     return summary
