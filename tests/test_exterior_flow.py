@@ -109,6 +109,25 @@ def test_couette_torque_needs_the_symmetric_form():
     assert abs(torques["laplacian"] - exact) > 0.3 * exact
 
 
+@pytest.mark.parallel
+def test_translating_cylinder_force_with_the_symmetric_form():
+    """Inner cylinder a = 1 moving at U inside a fixed one b = 2 (Stokes):
+    F = 4π μ U / (ln(b/a) − (b² − a²)/(b² + a²)) opposes the motion."""
+    comm = MPI.COMM_WORLD
+    m = annulus(comm, h=0.05)
+    a, b = 1.0, 2.0
+    exact = 4 * math.pi / (math.log(b / a) - (b * b - a * a) / (b * b + a * a))
+    flow = StationaryFlow(comm, viscous="symmetric", body_tags={"inner": 2},
+                          prefix="translate_")
+    move = lambda x: np.vstack([np.ones_like(x[0]), 0 * x[0]])  # noqa: E731
+    flow.set_mesh(m, mu=1.0, rho=0.0, dirichlet={2: move, 1: None})
+    flow.solve(stokes_only=True)
+    f = flow.body_force([2], (0.0, 0.0))
+    flow.destroy()
+    assert -f["fx"] == pytest.approx(exact, rel=1e-4)
+    assert abs(f["fy"]) < 1e-6 * exact and abs(f["tz"]) < 1e-6 * exact
+
+
 def dfg_drag(level, degree, comm):
     m = dfg_mesh(level, comm)
     flow = StationaryFlow(comm, degree=degree, body_tags={"cylinder": 5}, newton_pc="jacobian",
@@ -223,3 +242,92 @@ def test_cell_and_closure_tags_are_present():
     o = shapes.cap(0.5, 0.01)
     ts, te = o._angles()
     assert length == pytest.approx(ts - te, rel=1e-6)
+
+
+def test_drag_linear_in_shear_and_scales_with_size():
+    """Re << 1: F_s/τ_w the same at τ_w = 3 and 9 (to 1e-4); doubling R_c and D at fixed
+    ring width doubles F_s (the nondimensional problem is the same)."""
+    comm = MPI.COMM_WORLD
+    p = make_parameters()
+    out = {}
+    for name, q in {"3": p.replace(wall_shear_stress=3.0), "9": p.replace(wall_shear_stress=9.0),
+                    "big": p.replace(wall_shear_stress=3.0, cell_radius=8e-4,
+                                     channel_height=60e-4)}.items():
+        flow = ExteriorFlow(comm, q, sizes=ChannelSizes(wedge=0.01))
+        r = flow.solve(shapes.cap(0.5, 0.01), tables=False)
+        out[name] = r.cgs(q)["drag_force_dyn"]
+        flow.flow.destroy()
+    assert out["9"] / 9.0 == pytest.approx(out["3"] / 3.0, rel=1e-4)
+    # doubling R_c at fixed τ_w doubles the Reynolds number by 4: still a Stokes flow
+    assert out["big"] == pytest.approx(2.0 * out["3"], rel=1e-4)
+
+
+@pytest.mark.parallel
+def test_free_circle_on_the_axis_feels_no_lift_and_no_torque():
+    """A circle centred on the channel axis: by symmetry no lift and no torque about its
+    centre; the drag is positive."""
+    comm = MPI.COMM_WORLD
+    p = make_parameters()
+    flow = ExteriorFlow(comm, p, sizes=ChannelSizes())
+    H = p.channel_height / p.cell_radius
+    o = shapes.circle(0.01, center_height=H / 2)
+    assert o.closed
+    r = flow.solve(o, tables=False)
+    f = flow.flow.body_force([CELL], (0.0, H / 2))
+    flow.flow.destroy()
+    assert r.fx > 0
+    # zero up to the asymmetry of the unstructured mesh (1e-5 of the drag at this size)
+    assert abs(f["fy"]) < 1e-4 * r.fx
+    assert abs(f["tz"]) < 1e-4 * r.fx
+
+
+def test_points_shape_reproduces_the_cap():
+    """The cap given as a CSV of points (spline) has the drag of the exact cap (to 1e-4)."""
+    comm = MPI.COMM_WORLD
+    p = make_parameters()
+    cy = shapes.cap(0.5, 1e-6).center[1]
+    t_right = math.atan2(-cy, 0.25)
+    t = np.linspace(t_right, math.pi - t_right, 721)  # from the right foot over the top
+    xy = np.column_stack([np.cos(t), cy + np.sin(t)])
+    xy = np.vstack([xy, [[0.0, 0.0]]])  # back along the flat contact
+    o_pts = shapes.from_points(xy, 0.01)
+    o_cap = shapes.cap(0.5, 0.01)
+    assert o_pts.area == pytest.approx(o_cap.area, rel=1e-4)
+    res = {}
+    for name, o in (("pts", o_pts), ("cap", o_cap)):
+        flow = ExteriorFlow(comm, p, sizes=ChannelSizes(wedge=0.01))
+        res[name] = flow.solve(o, tables=False).fx
+        flow.flow.destroy()
+    assert res["pts"] == pytest.approx(res["cap"], rel=2e-4)
+
+
+@pytest.mark.parametrize("sets,words", [
+    (["shape.type=\"circle\"", "shape.center_height=\"3 um\""], ["shape.center_height", "cross the wall"]),
+    (["shape.contact_length=\"9 um\""], ["shape.contact_length", "outside the validated range"]),
+    (["shape.type=\"circle\"", "shape.center_height=\"27 um\""], ["does not fit in the channel"]),
+    (["shape.type=\"ellipse\""], ["shape.aspect"]),
+    (["shape.type=\"ellipse\"", "shape.aspect=0.01"], ["shape.aspect", "[0.05, 2]"]),
+    (["mesh.h_cut=\"2 um\""], ["mesh.h_cut"]),
+])
+def test_bad_shapes_stop_with_one_line(sets, words, tmp_path):
+    import subprocess
+    import sys
+
+    args = [sys.executable, "-m", "dolfinx_leuko", "run", "--out", str(tmp_path)]
+    for s in sets:
+        args += ["--set", s]
+    r = subprocess.run(args, capture_output=True, text=True)
+    assert r.returncode == 2, r.stderr
+    err = [line for line in r.stderr.splitlines() if line.strip()]
+    assert len(err) == 1 and err[0].startswith("leuko: error:"), r.stderr
+    for w in words:
+        assert w in err[0]
+
+
+def test_self_intersecting_points_are_refused():
+    xy = np.array([[0, 0], [2, 2], [2, 0], [0, 2], [0.5, 3], [1, 3.5], [1.5, 3], [1, 1.5]],
+                  dtype=float)
+    with pytest.raises(shapes.ShapeError, match="intersects itself"):
+        shapes.from_points(xy, 0.01)
+    with pytest.raises(shapes.ShapeError, match="crosses the wall"):
+        shapes.from_points(xy - [0, 1], 0.01)

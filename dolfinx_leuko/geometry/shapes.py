@@ -123,7 +123,7 @@ def _ellipse_segment(a: float, b: float, cy: float) -> tuple[float, float]:
 def cap(contact_length: float, h_cut: float, radius: float = 1.0) -> Outline:
     """Circle of radius R cut flat by the wall over the contact length L_c (lengths in R_c)."""
     if not 0.0 <= contact_length < 2.0 * radius:
-        raise ShapeError(f"geometry.contact_length = {contact_length:g} R_c must be in [0, 2R)")
+        raise ShapeError(f"shape.contact_length = {contact_length:g} R_c must be in [0, 2R)")
     cy = math.sqrt(radius**2 - (0.5 * contact_length) ** 2)
     return _ellipse_on_wall(radius, radius, cy, h_cut, cut_by_wall=True)
 
@@ -140,7 +140,7 @@ def ellipse(aspect: float, h_cut: float, area: float = math.pi) -> Outline:
     H_c = 2b, W_c = 2a, b/a = aspect, π a b = area (Fig 7's family at fixed area).
     """
     if not 0.05 <= aspect <= 2.0:
-        raise ShapeError(f"geometry.aspect = {aspect:g} must be in [0.05, 2]")
+        raise ShapeError(f"shape.aspect = {aspect:g} is outside the validated range [0.05, 2]")
     a = math.sqrt(area / (math.pi * aspect))
     b = aspect * a
     return _ellipse_on_wall(a, b, b, h_cut)
@@ -219,18 +219,3 @@ def _self_intersects(xy: np.ndarray) -> bool:
         if np.any((d1 * d2 < 0) & (d3 * d4 < 0)):
             return True
     return False
-
-
-def make_outline(geometry: dict, h_cut: float, reference_area: float) -> Outline:
-    """The outline of a scene's ``[geometry]`` table (lengths already in units of R_c)."""
-    shape = geometry.get("shape", "cap")
-    if shape == "cap":
-        return cap(geometry["contact_length"], h_cut)
-    if shape == "circle":
-        return circle(h_cut, center_height=geometry.get("center_height"))
-    if shape == "ellipse":
-        return ellipse(geometry["aspect"], h_cut, area=geometry.get("area", reference_area))
-    if shape == "points":
-        return from_points(np.asarray(geometry["points"]), h_cut)
-    raise ShapeError(f"geometry.shape = {shape!r} is not one of 'cap', 'circle', 'ellipse', "
-                     "'points'")

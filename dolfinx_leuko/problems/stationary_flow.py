@@ -14,6 +14,7 @@ body and zero on the other Dirichlet boundaries.
 from __future__ import annotations
 
 import functools
+import gc
 import operator
 import time
 from collections.abc import Callable
@@ -180,10 +181,14 @@ class StationaryFlow:
         self.setup_seconds = time.perf_counter() - t0
 
     def destroy(self):
-        """Free the PETSc objects of the current mesh."""
+        """Free the PETSc objects of the current mesh (collectively: gc on all ranks)."""
         for obj in self._petsc:
             obj.destroy()
         self._petsc = []
+        if self.mesh is not None:
+            self.mesh = None
+            gc.collect()
+            PETSc.garbage_cleanup(self.comm)
 
     # -- solve -------------------------------------------------------------------------------
     def solve(self, context: str = "", rtol: float = 1e-10, stokes_only: bool = False
