@@ -131,6 +131,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--levels", type=int, nargs="+", default=[0, 1, 2, 3])
     ap.add_argument("--degrees", type=int, nargs="+", default=[2, 3])
+    ap.add_argument("--peer-levels", type=int, nargs="+", default=None,
+                    help="FreeFEM levels (default: --levels plus one more; its meshes are "
+                         "coarser at equal level)")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--target", type=float, default=1e-4, help="c_D error for the time ratio")
     ap.add_argument("--no-peer", action="store_true", help="skip FreeFEM++")
@@ -155,7 +158,8 @@ def main():
         results[k] = rows
     peer = []
     if not args.no_peer and comm.rank == 0:
-        for lev in args.levels:
+        peer_levels = args.peer_levels or [*args.levels, max(args.levels) + 1]
+        for lev in peer_levels:
             row = median_runs(lambda: solve_freefem(lev), args.repeat) if EDP.exists() else None
             if row is None:
                 break

@@ -1,4 +1,4 @@
-"""The command line: ``python3 -m dolfinx_leuko run|bench|params ...`` (``./leuko`` wraps it).
+"""The command line: ``python3 -m dolfinx_leuko run|study|bench|params`` (``./leuko`` wraps it).
 
 Errors in the user's input (scene files, ``--set`` values, names) end with one line on
 stderr and exit status 2, never a traceback.
@@ -72,6 +72,16 @@ def cmd_run(args) -> int:
     return 0
 
 
+def cmd_study(args) -> int:
+    """Run a study (a sweep of scenes on MPI sub-communicators)."""
+    from dolfinx_leuko.study import run_study
+
+    path = Path(args.study)
+    out = Path(args.out or Path("results") / path.stem)
+    rows = run_study(path, out, args.set, dry_run=args.dry_run)
+    return 1 if any(r["error"] for r in rows) else 0
+
+
 def cmd_bench(args, rest: list[str]) -> int:
     """Run a benchmark script from ``benchmarks/`` (``list`` shows them)."""
     names = sorted(p.stem.replace("_", "-") for p in BENCH_DIR.glob("*.py")
@@ -121,8 +131,15 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--out")
     bench.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
 
+    study = sub.add_parser("study", help="run a parameter study (a sweep of scenes)")
+    study.add_argument("study", help="study TOML file")
+    study.add_argument("--out", help="output folder (default results/<study name>)")
+    study.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                       help="override a value of the base scene")
+    study.add_argument("--dry-run", action="store_true", help="list the scenes, run none")
+
     sub.add_parser("params", help="the parameter registry")
-    for name in ("study", "report", "fit"):
+    for name in ("report", "fit"):
         p = sub.add_parser(name, help=f"{name} (not in this version)")
         p.add_argument("rest", nargs=argparse.REMAINDER)
     return ap
@@ -140,6 +157,8 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_run(args)
         if args.command == "bench":
             return cmd_bench(args, rest)
+        if args.command == "study":
+            return cmd_study(args)
         if args.command == "params":
             return cmd_params(args)
         raise UsageError(f"'{args.command}' is not available in this version of dolfinx_leuko")

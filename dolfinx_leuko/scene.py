@@ -115,7 +115,14 @@ def load_scene(path: str | Path | None = None, overrides: list[str] | None = Non
         raise SceneError(f"{path}: not valid TOML: {e}") from None
     data = apply_overrides(data, overrides or [])
     data.setdefault("name", path.stem)
-    data["source"] = str(path)
+    return load_scene_data(data, str(path))
+
+
+def load_scene_data(data: dict[str, Any], source: str) -> Scene:
+    """Validate a scene dictionary (read from ``source``)."""
+    data = dict(data)
+    data["source"] = source
+    path = source
     try:
         scene = Scene.model_validate(data)
     except ValidationError as e:

@@ -1,0 +1,207 @@
+"""Studies: a base scene swept over a grid of values, the scenes run as independent groups of
+MPI ranks (sub-communicators), one row per scene in ``study.csv``.
+
+A study file::
+
+    base = "scene.toml"            # or an inline [base] table holding a scene
+    ranks_per_scene = 1            # size of each group (default 1)
+    [sweep]
+    "parameters.wall_shear_stress" = [3.0, 6.0, 9.0]
+    "shape.contact_length" = ["1 um", "2 um"]      # a full grid over all keys
+
+``mpirun -n N python3 -m dolfinx_leuko study STUDY.toml`` runs N / ranks_per_scene scenes at a
+time; the same command runs unchanged on a cluster. A scene that fails is a row with its
+error, not a lost study.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import time
+import tomllib
+import traceback
+from pathlib import Path
+from typing import Any
+
+from mpi4py import MPI
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from dolfinx_leuko.scene import SceneError, apply_overrides, load_scene_data
+
+PLOTTED = ("drag_force_dyn", "torque_dyn_cm", "peak_cell_shear_ratio",
+           "pressure_drop_cell_dyn_cm2", "peeling_time_s", "contact_length_tp_um")
+
+
+class StudyFile(BaseModel):
+    """The structure of a study file."""
+
+    model_config = ConfigDict(extra="forbid")
+    name: str = ""
+    base: str | dict[str, Any]
+    ranks_per_scene: int = Field(1, ge=1)
+    sweep: dict[str, list[Any]] = Field(default_factory=dict)
+
+
+def _format(v) -> str:
+    return str(v).replace(" ", "").replace("/", "_")
+
+
+def expand(path: Path, overrides: list[str] | None = None) -> tuple[StudyFile, list[dict]]:
+    """The study and its scenes: a list of {"name", "values", "data"} (grid over the sweep)."""
+    try:
+        raw = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise SceneError(f"study file not found: {path}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise SceneError(f"{path}: not valid TOML: {e}") from None
+    try:
+        study = StudyFile.model_validate(raw)
+    except ValidationError as e:
+        raise SceneError(f"{path}: " + "; ".join(
+            f"{'.'.join(map(str, x['loc']))}: {x['msg']}" for x in e.errors())) from None
+    if isinstance(study.base, str):
+        base_path = Path(study.base)
+        if not base_path.is_absolute():
+            base_path = path.parent / base_path
+        try:
+            base = tomllib.loads(base_path.read_text())
+        except FileNotFoundError:
+            raise SceneError(f"{path}: base scene not found: {base_path}") from None
+        source = str(base_path)
+    else:
+        base, source = dict(study.base), str(path)
+    base = apply_overrides(base, overrides or [])
+    keys = list(study.sweep)
+    for k in keys:
+        if not study.sweep[k]:
+            raise SceneError(f"{path}: sweep '{k}' has no values")
+    scenes = []
+    stem = study.name or path.stem
+    for combo in itertools.product(*(study.sweep[k] for k in keys)) if keys else [()]:
+        values = dict(zip(keys, combo))
+        sets = [f"{k}={json.dumps(v)}" for k, v in values.items()]
+        name = "-".join([stem] + [f"{k.split('.')[-1]}={_format(v)}" for k, v in values.items()])
+        data = apply_overrides(base, sets)
+        data["name"] = name
+        scenes.append({"name": name, "values": values, "data": data, "source": source})
+    return study, scenes
+
+
+def run_study(path: Path, out: Path, overrides: list[str] | None = None,
+              dry_run: bool = False, comm: MPI.Comm = MPI.COMM_WORLD) -> list[dict]:
+    """Run every scene of a study on sub-communicators; write ``study.csv`` and plots."""
+    from dolfinx_leuko import scenes as kinds
+
+    study, items = expand(path, overrides)
+    # validate every scene before running any
+    for it in items:
+        it["scene"] = load_scene_data(it["data"], it["source"])
+    if dry_run:
+        if comm.rank == 0:
+            for it in items:
+                print(f"{it['name']}: {it['values']}")
+            print(f"{len(items)} scene(s), {study.ranks_per_scene} rank(s) each")
+        return []
+    size = min(study.ranks_per_scene, comm.size)
+    ngroups = max(1, comm.size // size)
+    color = comm.rank // size if comm.rank < ngroups * size else MPI.UNDEFINED
+    sub = comm.Split(color, comm.rank)
+    rows = []
+    if sub != MPI.COMM_NULL:
+        for i, it in enumerate(items):
+            if i % ngroups != color:
+                continue
+            t0 = time.perf_counter()
+            row = {"scene": it["name"], **it["values"], "error": ""}
+            try:
+                summary = kinds.run(it["scene"], out / it["name"], sub)
+                row.update({k: v for k, v in summary.items()
+                            if isinstance(v, int | float) and not isinstance(v, bool)})
+            except Exception as e:  # a failed scene is a row, not a lost study
+                row["error"] = f"{type(e).__name__}: {e}".replace("\n", " ")
+                if sub.rank == 0:
+                    (out / it["name"]).mkdir(parents=True, exist_ok=True)
+                    (out / it["name"] / "error.txt").write_text(traceback.format_exc())
+            row["study_wall_s"] = time.perf_counter() - t0
+            row["group"] = color
+            row["index"] = i
+            if sub.rank == 0:
+                rows.append(row)
+        sub.Free()
+    gathered = comm.gather(rows, root=0)
+    if comm.rank != 0:
+        return []
+    rows = sorted((r for g in gathered for r in g), key=lambda r: r["index"])
+    write_study_csv(out / "study.csv", rows, list(study.sweep))
+    plot_study(out, rows, list(study.sweep))
+    failed = [r for r in rows if r["error"]]
+    print(f"leuko: study '{study.name or path.stem}': {len(rows)} scene(s), {len(failed)} "
+          f"failed, on {ngroups} group(s) of {size} rank(s) -> {out / 'study.csv'}", flush=True)
+    return rows
+
+
+def write_study_csv(path: Path, rows: list[dict], keys: list[str]) -> None:
+    """One row per scene: the swept values, the scalar summary entries, the error."""
+    import csv
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cols = ["scene", *keys]
+    for r in rows:
+        cols += [k for k in r if k not in cols and k not in ("error", "index")]
+    cols.append("error")
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=cols, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow(r)
+
+
+def _number(v) -> float | None:
+    if isinstance(v, int | float) and not isinstance(v, bool):
+        return float(v)
+    if isinstance(v, str):
+        from dolfinx_leuko.params import _ureg
+
+        try:
+            return float(_ureg().Quantity(v).magnitude)
+        except Exception:
+            return None
+    return None
+
+
+def plot_study(out: Path, rows: list[dict], keys: list[str]) -> None:
+    """The main summary entries against the first swept key (one line per other combination)."""
+    if not keys or not rows:
+        return
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    k0 = keys[0]
+    wanted = [k for k in PLOTTED if any(k in r for r in rows)]
+    if not wanted:
+        return
+    fig, axes = plt.subplots(1, len(wanted), figsize=(4.5 * len(wanted), 3.8), squeeze=False)
+    groups: dict = {}
+    for r in rows:
+        groups.setdefault(tuple((k, str(r.get(k))) for k in keys[1:]), []).append(r)
+    for ax, y in zip(axes[0], wanted):
+        for label, rs in groups.items():
+            pts = [(_number(r[k0]), r.get(y)) for r in rs if not r["error"] and y in r]
+            pts = [(a, b) for a, b in pts if a is not None and b is not None
+                   and math.isfinite(b)]
+            if pts:
+                pts.sort()
+                ax.plot(*zip(*pts), "o-", label=", ".join(f"{k}={v}" for k, v in label) or None)
+        ax.set_xlabel(k0)
+        ax.set_ylabel(y)
+        ax.grid(alpha=0.3)
+        if len(groups) > 1:
+            ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "study.png", dpi=110)
+    plt.close(fig)

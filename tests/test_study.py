@@ -1,0 +1,60 @@
+"""Studies: grid expansion, sub-communicator groups, one row per scene, failures kept."""
+
+import csv
+
+from mpi4py import MPI
+
+import pytest
+
+from dolfinx_leuko.study import expand, run_study
+
+STUDY = """
+name = "tiny"
+ranks_per_scene = 1
+[base]
+kind = "drag"
+[base.shape]
+type = "circle"
+[base.mesh]
+level = 0
+[sweep]
+"parameters.wall_shear_stress" = [2.0, 4.0]
+"parameters.channel_height" = ["30 um", "8.3 um"]
+"""
+
+
+def test_grid_expansion(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text(STUDY)
+    study, scenes = expand(f)
+    assert len(scenes) == 4
+    assert {s["data"]["parameters"]["wall_shear_stress"] for s in scenes} == {2.0, 4.0}
+    assert len({s["name"] for s in scenes}) == 4
+
+
+@pytest.mark.parallel
+def test_study_rows_and_failures(tmp_path_factory):
+    comm = MPI.COMM_WORLD
+    tmp = tmp_path_factory.mktemp("study") if comm.rank == 0 else None
+    tmp = comm.bcast(tmp, root=0)
+    f = tmp / "s.toml"
+    if comm.rank == 0:
+        f.write_text(STUDY)
+    comm.Barrier()
+    run_study(f, tmp / "out", comm=comm)
+    comm.Barrier()
+    with (tmp / "out" / "study.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 4
+    ok = [r for r in rows if not r["error"]]
+    bad = [r for r in rows if r["error"]]
+    # the resting circle (8 um tall) does not fit the 8.3 um channel: a row with its error
+    assert len(bad) == 2 and all("does not fit" in r["error"] for r in bad)
+    assert all(r["parameters.channel_height"] == "8.3 um" for r in bad)
+    # Stokes flow: F_s proportional to tau_w for the same shape
+    f2, f4 = (float(r["drag_force_dyn"]) for r in sorted(
+        ok, key=lambda r: float(r["parameters.wall_shear_stress"])))
+    assert f4 / f2 == pytest.approx(2.0, rel=1e-4)
+    # the groups: on 2 ranks two scenes ran at a time
+    assert {int(r["group"]) for r in rows} == set(range(min(comm.size, 4)))
+    assert (tmp / "out" / "study.png").exists()
