@@ -142,3 +142,66 @@ def newton(residual: fem.Form, jacobian: fem.Form, u: fem.Function, bcs: list,
         b.destroy()
         du.destroy()
         del V
+
+
+def newton_block(residuals: list, jacobians: list[list], functions: list[fem.Function],
+                 ksp: PETSc.KSP, rtol: float = 1e-10, atol: float = 1e-12, max_it: int = 25,
+                 context: str = "", max_step: float | None = None) -> NewtonResult:
+    """Newton's method for a block system F_i(u_0, ..., u_m) = 0 (no Dirichlet conditions).
+
+    The blocks are assembled into one monolithic PETSc matrix (MUMPS copes with the zero
+    diagonal blocks of the multipliers). Converged when ‖F‖ ≤ max(atol, rtol ‖F₀‖).
+    ``max_step`` caps the ∞-norm of an update (a damped step) when the iterate is far off.
+    """
+    from dolfinx.cpp.la.petsc import get_local_vectors, scatter_local_vectors
+
+    maps = [(f.function_space.dofmap.index_map, f.function_space.dofmap.index_map_bs)
+            for f in functions]
+    A = fem_petsc.create_matrix_block(jacobians)
+    b = fem_petsc.create_vector_block(residuals)
+    dx = fem_petsc.create_vector_block(residuals)
+    res = NewtonResult(0)
+    try:
+        ksp.setOperators(A)
+        for it in range(max_it + 1):
+            t0 = time.perf_counter()
+            with b.localForm() as bl:
+                bl.set(0.0)
+            fem_petsc.assemble_vector_block(b, residuals, jacobians, bcs=[])
+            b.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+            norm = b.norm()
+            res.assembly_s += time.perf_counter() - t0
+            res.history.append(norm)
+            if norm != norm:
+                raise SolverError("Newton residual is NaN", res.history, context=context)
+            if norm <= max(atol, rtol * res.history[0]):
+                res.iterations = it
+                return res
+            if it == max_it:
+                break
+            t0 = time.perf_counter()
+            A.zeroEntries()
+            fem_petsc.assemble_matrix_block(A, jacobians, bcs=[])
+            A.assemble()
+            t1 = time.perf_counter()
+            res.assembly_s += t1 - t0
+            b.scale(-1.0)
+            res.linear_iterations.append(
+                solve_linear(ksp, b, dx, context=f"{context} Newton step {it + 1}"))
+            res.solve_s += time.perf_counter() - t1
+            if max_step is not None:
+                m = dx.norm(PETSc.NormType.INFINITY)
+                if m > max_step:
+                    dx.scale(max_step / m)
+            parts = get_local_vectors(dx, maps)
+            for f, d in zip(functions, parts):
+                n = len(d)
+                f.x.array[:n] += d
+                f.x.scatter_forward()
+        raise SolverError(f"Newton did not converge in {max_it} iterations", res.history,
+                          context=context)
+    finally:
+        A.destroy()
+        b.destroy()
+        dx.destroy()
+        del scatter_local_vectors

@@ -1,0 +1,314 @@
+"""The shell problem: spaces, functions, compiled block forms, Newton solve, diagnostics.
+
+Mixed finite elements on the reference ring (:mod:`dolfinx_leuko.geometry.ring`): u vector P2,
+ψ P2, T and Q DG1, the interior pressure p and the rigid-body multipliers c in scifem real
+spaces (separate blocks: inside ``basix.ufl.mixed_element`` a real space becomes DG0).
+The block forms are compiled once per process (:class:`~dolfinx_leuko.forms.FormTemplate`)
+and bound to each new S-mesh. The residual is :func:`dolfinx_leuko.physics.shell.residual`
+with the loads
+
+- external pressure ``p_ext`` (inward, per current length),
+- a uniform body load ``body`` (per reference length),
+- fluid tractions ``traction_n``, ``traction_t`` (outward normal and tangential, per current
+  length; fields on the S-mesh),
+- bond springs (:mod:`dolfinx_leuko.physics.bonds`: density, anchors, K_s, L_b),
+- the wall repulsion (stiffness, reach, a mask).
+
+All in the nondimensional units of :mod:`dolfinx_leuko.scaling` (R_c, B/R_c², B/R_c³).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from mpi4py import MPI
+from petsc4py import PETSc
+
+import numpy as np
+
+import basix.ufl
+import dolfinx
+import scifem
+import ufl
+from dolfinx import fem
+
+from dolfinx_leuko.forms import FormTemplate, abstract_domain
+from dolfinx_leuko.geometry.ring import RingMesh, sigma_of
+from dolfinx_leuko.physics import bonds as bond_physics
+from dolfinx_leuko.physics import shell as phys
+from dolfinx_leuko.solvers import NewtonResult, direct_solver, newton_block
+
+QUADRATURE = 6
+NAMES = ("u", "psi", "T", "Q", "p", "c")
+
+
+def _elements():
+    P2v = basix.ufl.element("Lagrange", "interval", 2, shape=(2,))
+    P2 = basix.ufl.element("Lagrange", "interval", 2)
+    DG1 = basix.ufl.element("DG", "interval", 1)
+    R1 = basix.ufl.element("DG", "interval", 0)
+    R3 = basix.ufl.element("DG", "interval", 0, shape=(3,))
+    DG1v = basix.ufl.element("DG", "interval", 1, shape=(2,))
+    return P2v, P2, DG1, R1, R3, DG1v
+
+
+class _ShellForms:
+    """The abstract block forms of the shell, compiled once."""
+
+    def __init__(self, comm, rigid: bool, n_exp: float = 1.0):
+        dom = abstract_domain("interval", 2, gdim=2)
+        P2v, P2, DG1, R1, R3, DG1v = _elements()
+        self.elements = [P2v, P2, DG1, DG1, R1] + ([R3] if rigid else [])
+        spaces = [ufl.FunctionSpace(dom, e) for e in self.elements]
+        self.unknowns = [ufl.Coefficient(V) for V in spaces]
+        W = ufl.MixedFunctionSpace(*spaces)
+        tests = ufl.TestFunctions(W)
+        trials = ufl.TrialFunctions(W)
+        c = lambda shape=(): ufl.Constant(dom, shape=shape)  # noqa: E731
+        self.consts = {k: c() for k in ("B", "k0", "T_pre", "E", "A0", "L0", "p_ext",
+                                        "K_s", "L_b", "rep_k", "rep_h", "area_on")}
+        self.consts["body"] = c((2,))
+        # fields on the S-mesh
+        Vs = ufl.FunctionSpace(dom, DG1)
+        Vv = ufl.FunctionSpace(dom, DG1v)
+        self.fields = {"traction_n": ufl.Coefficient(Vs), "traction_t": ufl.Coefficient(Vs),
+                       "bond_density": ufl.Coefficient(Vs), "anchor": ufl.Coefficient(Vv),
+                       "repulsion_mask": ufl.Coefficient(Vs)}
+        self.field_elements = {"traction_n": DG1, "traction_t": DG1, "bond_density": DG1,
+                               "anchor": DG1v, "repulsion_mask": DG1}
+        u, psi, T, Q, p = self.unknowns[:5]
+        cr = self.unknowns[5] if rigid else None
+        k = self.consts
+        f = self.fields
+        kin = phys.Kinematics(dom, u, psi)
+        self.kin = kin
+        dS = ufl.Measure("dx", domain=dom, metadata={"quadrature_degree": QUADRATURE})
+        bond = bond_physics.spring_traction(kin.x, f["anchor"], f["bond_density"], k["K_s"],
+                                            k["L_b"])
+        load = (phys.follower_pressure(kin, k["p_ext"]) + k["body"]
+                + phys.surface_traction(kin, f["traction_n"], f["traction_t"]) + bond
+                + phys.wall_repulsion(kin, k["rep_k"], k["rep_h"], f["repulsion_mask"]))
+        self.load = load
+        self.bond = bond
+        F = phys.residual(kin, T, Q, p, tests, k["B"], k["k0"], k["T_pre"], k["E"], n_exp,
+                          k["A0"], k["L0"], load, rigid=cr, dS=dS, area_on=k["area_on"])
+        Fb = ufl.extract_blocks(F)
+        # J_ij = ∂F_i/∂w_j block by block (extract_blocks on the whole Jacobian confuses
+        # the blocks of the two identical DG1 spaces of T and Q)
+        Jb = []
+        for Fi in Fb:
+            row = []
+            for w, V in zip(self.unknowns, spaces):
+                a = ufl.algorithms.expand_derivatives(
+                    ufl.derivative(Fi, w, ufl.TrialFunction(V)))
+                row.append(None if a.empty() else a)
+            Jb.append(row)
+        del trials
+        self.F = [FormTemplate(comm, f_) for f_ in Fb]
+        self.J = [[None if a is None else FormTemplate(comm, a) for a in row] for row in Jb]
+        # diagnostics (rank-0 forms)
+        self.d_area = FormTemplate(comm, phys.enclosed_area(kin) * dS)
+        self.d_length = FormTemplate(comm, kin.stretch * dS)
+        self.d_ref_length = FormTemplate(comm, 1.0 * dS)
+        pressure_force = p * (-phys.rot90(kin.x_S))
+        self.d_resultant = [FormTemplate(comm, (load[i] + pressure_force[i]) * dS)
+                            for i in range(2)]
+        self.d_bond = [FormTemplate(comm, bond[i] * dS) for i in range(2)]
+        self.d_moment_resultant = FormTemplate(comm, phys.cross(kin.x, load + pressure_force)
+                                               * dS)
+
+
+_FORMS: dict = {}
+
+
+@dataclass
+class ShellMaterial:
+    """Nondimensional material constants: B = 1, k0 = 1 in units of R_c and B."""
+
+    E: float
+    T_pre: float
+    n_exp: float = 1.0
+
+    @classmethod
+    def from_parameters(cls, p) -> ShellMaterial:
+        """E R²/B and T0 R²/B from CGS parameters."""
+        R, B = p.cell_radius, p.bending_stiffness
+        return cls(E=p.area_modulus * R**2 / B, T_pre=p.prestress_tension * R**2 / B,
+                   n_exp=p.tension_exponent)
+
+
+class Shell:
+    """The ring on an S-mesh; one instance per mesh, forms compiled once per process."""
+
+    def __init__(self, ring: RingMesh, material: ShellMaterial, area: float,
+                 rigid: bool = True, prefix: str = "shell_"):
+        comm = ring.mesh.comm
+        self.comm = comm
+        self.ring = ring
+        self.rigid = rigid
+        key = (comm.py2f(), rigid, float(material.n_exp))
+        if key not in _FORMS:
+            _FORMS[key] = _ShellForms(comm, rigid, float(material.n_exp))
+        tf = self.forms = _FORMS[key]
+        msh = ring.mesh
+        spaces = []
+        for e in tf.elements:
+            if e.degree == 0 and e.family_name in ("P", "DG", "Q", "DQ") and e.discontinuous:
+                spaces.append(scifem.create_real_functionspace(msh, e.reference_value_shape))
+            else:
+                spaces.append(fem.functionspace(msh, e))
+        self.spaces = spaces
+        self.w = [fem.Function(V, name=n) for V, n in zip(spaces, NAMES)]
+        self.constants = {k: fem.Constant(msh, PETSc.ScalarType(0.0)) for k in tf.consts
+                          if k != "body"}
+        self.constants["body"] = fem.Constant(msh, np.zeros(2, dtype=PETSc.ScalarType))
+        self.fields = {k: fem.Function(fem.functionspace(msh, tf.field_elements[k]), name=k)
+                       for k in tf.fields}
+        cmap = {tf.consts[k]: v for k, v in self.constants.items()}
+        wmap = {a: b for a, b in zip(tf.unknowns, self.w)}
+        wmap.update({tf.fields[k]: v for k, v in self.fields.items()})
+        self._maps = (wmap, cmap)
+        self.F = [t.create([V], msh, wmap, cmap) for t, V in zip(tf.F, spaces)]
+        self.J = [[None if t is None else t.create([Vi, Vj], msh, wmap, cmap)
+                   for t, Vj in zip(row, spaces)] for row, Vi in zip(tf.J, spaces)]
+        c = self.constants
+        c["B"].value = 1.0
+        c["k0"].value = 1.0
+        c["L_b"].value = 0.0125
+        c["rep_h"].value = 0.01
+        c["area_on"].value = 1.0
+        self.set_material(material)
+        self.reference_length = self._scalar(tf.d_ref_length)
+        c["L0"].value = self.reference_length
+        c["A0"].value = area
+        self.fields["repulsion_mask"].x.array[:] = 1.0
+        # anchors far below the ring where there are no bonds (the spring law needs x != a)
+        self.fields["anchor"].interpolate(lambda x: np.vstack([x[0], x[1] - 1.0]))
+        self.ksp = direct_solver(comm, prefix)
+        self.last: NewtonResult | None = None
+
+    # -- parameters ------------------------------------------------------------------------
+    def set_material(self, m: ShellMaterial) -> None:
+        """Set E, T0, n (nondimensional)."""
+        if not (m.E > 0 and m.T_pre >= 0 and m.n_exp > 0):
+            raise ValueError(f"shell material out of range: E = {m.E:g} (> 0), T0 = "
+                             f"{m.T_pre:g} (>= 0), n = {m.n_exp:g} (> 0)")
+        self.material = m
+        self.constants["E"].value = m.E
+        self.constants["T_pre"].value = m.T_pre
+        if hasattr(self, "_n_exp") and float(m.n_exp) != self._n_exp:
+            raise ValueError("the tension exponent n is fixed per Shell (compiled in)")
+        self._n_exp = float(m.n_exp)
+
+    def sigma(self, V) -> np.ndarray:
+        """σ of the dofs (local, with ghosts) of a space on the ring."""
+        return sigma_of(V.tabulate_dof_coordinates()[:, :2])
+
+    def set_uniform_state(self, stretch: float, tension: float, pressure: float) -> None:
+        """A uniformly stretched circle: u = (λ − 1) X, ψ = 0, T, Q = 0, p."""
+        u, psi, T, Q, p = self.w[:5]
+        u.interpolate(lambda x: np.vstack([(stretch - 1.0) * x[0], (stretch - 1.0) * x[1]]))
+        psi.x.array[:] = 0.0
+        T.x.array[:] = tension
+        Q.x.array[:] = 0.0
+        p.x.array[:] = pressure
+        if self.rigid:
+            self.w[5].x.array[:] = 0.0
+
+    # -- solve -----------------------------------------------------------------------------
+    def solve(self, context: str = "shell", rtol: float = 1e-10, atol: float = 1e-11,
+              max_it: int = 30, max_step: float | None = None) -> NewtonResult:
+        """Newton on the block system; raises SolverError with the residual history."""
+        self.last = newton_block(self.F, self.J, self.w, self.ksp, rtol=rtol, atol=atol,
+                                 max_it=max_it, context=context, max_step=max_step)
+        return self.last
+
+    def snapshot(self) -> list[np.ndarray]:
+        """A copy of the unknowns (to restore after a failed step)."""
+        return [f.x.array.copy() for f in self.w]
+
+    def restore(self, snap: list[np.ndarray]) -> None:
+        """Put back a snapshot."""
+        for f, a in zip(self.w, snap):
+            f.x.array[:] = a
+
+    # -- diagnostics -----------------------------------------------------------------------
+    def _scalar(self, template) -> float:
+        wmap, cmap = self._maps
+        form = template.create([], self.ring.mesh, wmap, cmap)
+        return self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
+
+    def area(self) -> float:
+        """Enclosed area."""
+        return self._scalar(self.forms.d_area)
+
+    def perimeter(self) -> float:
+        """Current perimeter ∮ λ dS."""
+        return self._scalar(self.forms.d_length)
+
+    def load_resultant(self) -> tuple[float, float, float]:
+        """Resultant force (x, y) and moment about the origin of all loads and the pressure.
+
+        Zero at equilibrium when no rigid-body multiplier acts (a free body in balance).
+        """
+        fx, fy = (self._scalar(t) for t in self.forms.d_resultant)
+        return fx, fy, self._scalar(self.forms.d_moment_resultant)
+
+    def bond_resultant(self) -> tuple[float, float]:
+        """Resultant force of the bond springs on the ring."""
+        return tuple(self._scalar(t) for t in self.forms.d_bond)
+
+    def gather(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """(σ, values) of an unknown or field, owned dofs of all ranks, sorted by σ (rank 0
+        gets them; other ranks get empty arrays)."""
+        f = self.fields[name] if name in self.fields else self.w[NAMES.index(name)]
+        V = f.function_space
+        n = V.dofmap.index_map.size_local
+        bs = V.dofmap.index_map_bs
+        s = self.sigma(V)[:n]
+        vals = f.x.array[: n * bs].reshape(n, bs)
+        allv = self.comm.gather((s, vals), root=0)
+        if self.comm.rank != 0:
+            return np.zeros(0), np.zeros((0, bs))
+        s = np.concatenate([a for a, _ in allv])
+        vals = np.concatenate([b for _, b in allv])
+        order = np.lexsort((np.arange(len(s)), s))
+        return s[order], vals[order]
+
+    def shape(self) -> np.ndarray:
+        """Current positions x(σ) at the P2 nodes, sorted by σ (rank 0)."""
+        s, u = self.gather("u")
+        if self.comm.rank != 0:
+            return np.zeros((0, 3))
+        from dolfinx_leuko.geometry.ring import position
+
+        x = position(s) + u
+        return np.column_stack([s, x])
+
+    def diagnostics(self) -> dict:
+        """Scalar diagnostics: shape measures, area and its error, stretch/tension ranges."""
+        xs = self.shape()
+        area = self.area()
+        A0 = float(self.constants["A0"].value)
+        d = {"area": area, "area_error": abs(area - A0) / A0, "perimeter": self.perimeter()}
+        fx, fy, mz = self.load_resultant()
+        d.update(resultant_x=fx, resultant_y=fy, resultant_moment=mz)
+        if self.comm.rank == 0 and len(xs):
+            x, y = xs[:, 1], xs[:, 2]
+            d.update(height=float(y.max() - y.min()), width=float(np.ptp(x)),
+                     bottom=float(y.min()))
+        T = self.w[2].x.array
+        lo = self.comm.allreduce(T.min() if T.size else math.inf, op=MPI.MIN)
+        hi = self.comm.allreduce(T.max() if T.size else -math.inf, op=MPI.MAX)
+        d.update(tension_min=lo, tension_max=hi)
+        return self.comm.bcast(d, root=0)
+
+    def destroy(self) -> None:
+        """Free the PETSc solver."""
+        self.ksp.destroy()
+
+
+def dolfinx_version_ok() -> bool:
+    """The block forms use the DOLFINx 0.9 API."""
+    return dolfinx.__version__.startswith("0.9")
