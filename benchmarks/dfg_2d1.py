@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import shutil
 import statistics
 import subprocess
@@ -156,6 +157,11 @@ def main():
                 print(f"dolfinx P{k}/P{k - 1} level {lev}: {row['ndofs']} dofs, c_D error "
                       f"{row['drag_coefficient_error']:.2e}, {row['wall_s']:.2f} s", flush=True)
         results[k] = rows
+    for rows in results.values():
+        for prev, row in zip(rows[:-1], rows[1:]):
+            for k in ("drag_coefficient", "lift_coefficient", "pressure_difference"):
+                e0, e1 = prev[f"{k}_error"], row[f"{k}_error"]
+                row[f"{k}_order"] = math.log2(e0 / e1) if e0 > 0 and e1 > 0 else None
     peer = []
     if not args.no_peer and comm.rank == 0:
         peer_levels = args.peer_levels or [*args.levels, max(args.levels) + 1]
@@ -181,7 +187,7 @@ def main():
            "time_at_target_s": t_ours, "provenance": provenance()}
     cols = ["degree", "level", "ndofs", "drag_coefficient", "lift_coefficient",
             "pressure_difference", "drag_coefficient_error", "lift_coefficient_error",
-            "pressure_difference_error", "mesh_s", "compile_s", "assembly_s", "solve_s",
+            "pressure_difference_error", "drag_coefficient_order", "mesh_s", "compile_s", "assembly_s", "solve_s",
             "wall_s"]
     lines = ["| code | " + " | ".join(cols) + " |", "|" + "---|" * (len(cols) + 1)]
     for name, rows in [("dolfinx", results.get(2, [])), ("dolfinx", results.get(3, [])),
