@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 from mpi4py import MPI
 from petsc4py import PETSc
 
+import numpy as np
+
 import dolfinx.fem.petsc as fem_petsc
 from dolfinx import fem
 
@@ -146,11 +148,14 @@ def newton(residual: fem.Form, jacobian: fem.Form, u: fem.Function, bcs: list,
 
 def newton_block(residuals: list, jacobians: list[list], functions: list[fem.Function],
                  ksp: PETSc.KSP, rtol: float = 1e-10, atol: float = 1e-12, max_it: int = 25,
-                 context: str = "", max_step: float | None = None) -> NewtonResult:
+                 context: str = "", max_step: float | None = None,
+                 stol: float = 1e-13) -> NewtonResult:
     """Newton's method for a block system F_i(u_0, ..., u_m) = 0 (no Dirichlet conditions).
 
     The blocks are assembled into one monolithic PETSc matrix (MUMPS copes with the zero
-    diagonal blocks of the multipliers). Converged when ‖F‖ ≤ max(atol, rtol ‖F₀‖).
+    diagonal blocks of the multipliers). Converged when ‖F‖ ≤ max(atol, rtol ‖F₀‖), or when
+    the update is below round-off, ‖δ‖∞ ≤ stol max(1, ‖x‖∞), while ‖F‖ has stopped falling
+    (the round-off floor of a stiff problem, e.g. a nearly inextensible ring).
     ``max_step`` caps the ∞-norm of an update (a damped step) when the iterate is far off.
     """
     from dolfinx.cpp.la.petsc import get_local_vectors, scatter_local_vectors
@@ -189,15 +194,22 @@ def newton_block(residuals: list, jacobians: list[list], functions: list[fem.Fun
             res.linear_iterations.append(
                 solve_linear(ksp, b, dx, context=f"{context} Newton step {it + 1}"))
             res.solve_s += time.perf_counter() - t1
-            if max_step is not None:
-                m = dx.norm(PETSc.NormType.INFINITY)
-                if m > max_step:
-                    dx.scale(max_step / m)
+            m = dx.norm(PETSc.NormType.INFINITY)
+            if max_step is not None and m > max_step:
+                dx.scale(max_step / m)
             parts = get_local_vectors(dx, maps)
+            xmax = 0.0
             for f, d in zip(functions, parts):
                 n = len(d)
                 f.x.array[:n] += d
                 f.x.scatter_forward()
+                xmax = max(xmax, float(np.abs(f.x.array[:n]).max()) if n else 0.0)
+            xmax = functions[0].function_space.mesh.comm.allreduce(xmax, op=MPI.MAX)
+            if (m <= stol * max(1.0, xmax) and len(res.history) > 2
+                    and norm > 0.1 * res.history[-2]):
+                res.iterations = it + 1
+                res.history.append(norm)  # not re-assembled: the floor
+                return res
         raise SolverError(f"Newton did not converge in {max_it} iterations", res.history,
                           context=context)
     finally:

@@ -34,6 +34,8 @@ import math
 
 from petsc4py import PETSc
 
+import numpy as np
+
 import dolfinx.fem.petsc as fem_petsc
 
 from dolfinx_leuko.problems.shell import Shell, ShellMaterial
@@ -130,3 +132,105 @@ def levy_material(E: float = 1e9, T_pre: float = 0.0) -> ShellMaterial:
 
 
 __all__ = ["analytic_critical_pressure", "critical_pressure", "levy_material", "math"]
+
+
+def _gap(shell: Shell) -> float:
+    """Distance between the two points that approach in the mode-2 buckled ring (at σ = 0, π
+    vertically, σ = ±π/2 horizontally; the smaller one), at mesh nodes (rank 0 → all)."""
+    xs = shell.shape()
+    g = None
+    if shell.comm.rank == 0:
+        s, x = xs[:, 0], xs[:, 1:]
+
+        def at(v):
+            return x[np.argmin(np.abs(np.angle(np.exp(1j * (s - v)))))]
+
+        g = min(at(math.pi)[1] - at(0.0)[1], at(math.pi / 2)[0] - at(-math.pi / 2)[0])
+    return shell.comm.bcast(g, root=0)
+
+
+def set_mode2_guess(shell: Shell, amplitude: float) -> None:
+    """u, ψ of the inextensible mode-2 buckle: w = ε cos 2θ, v = −(ε/2) sin 2θ, ψ = (3ε/2)
+    sin 2θ (θ the reference angle, θ = σ − π/2), tension, shear and pressure zero."""
+    from dolfinx_leuko.geometry.ring import position
+
+    def u_of(x):
+        th = np.arctan2(x[1], x[0])
+        w, v = amplitude * np.cos(2 * th), -0.5 * amplitude * np.sin(2 * th)
+        return np.vstack([w * np.cos(th) - v * np.sin(th), w * np.sin(th) + v * np.cos(th)])
+
+    shell.w[0].interpolate(u_of)
+    shell.w[1].interpolate(lambda x: 1.5 * amplitude * np.sin(2 * np.arctan2(x[1], x[0])))
+    for f in shell.w[2:]:
+        f.x.array[:] = 0.0
+    del position
+
+
+def follow_to_contact(shell: Shell, steps: int = 40, final_area: float = 0.2,
+                      start_amplitude: float = 0.15, orientation_load: float = 1e-6) -> dict:
+    """Post-buckling of the ring under area control until opposite sides touch.
+
+    From an inextensible mode-2 buckle of small amplitude (solved at its own area, which
+    puts it on the buckled branch of the perfect ring), the area is lowered in ``steps``
+    steps towards ``final_area`` (fraction of the circle's). The perfect ring's buckle may
+    turn (its orientation is free up to the rigid-rotation constraint): a normal load of
+    ``orientation_load`` cos 2θ, far below anything that changes the pressure at the
+    tolerance asked, holds it elongated along x. The contact area is located by
+    regula falsi on the gap; the pressure there is −p (p the area multiplier). Flaherty,
+    Keller & Rubinow (1972): first contact at P = p R³/B = 5.2469 (inextensible ring).
+    """
+    shell.constants["area_on"].value = 1.0
+    shell.constants["p_ext"].value = 0.0
+    shell.fields["traction_n"].x.array[:] = 0.0
+    shell.set_uniform_state(1.0, 0.0, 0.0)
+    shell.constants["A0"].value = shell.area()
+    A_circle = shell.area()
+    V = shell.fields["traction_n"].function_space
+    theta = shell.sigma(V) - math.pi / 2
+    shell.fields["traction_n"].x.array[:] = orientation_load * np.cos(2.0 * theta)
+    set_mode2_guess(shell, start_amplitude)
+    A_start = shell.area()
+
+    def solve_at(A):
+        shell.constants["A0"].value = A
+        shell.solve(max_it=40)
+        return _gap(shell)
+
+    g = solve_at(A_start)
+    history = [(A_start / A_circle, -_pressure(shell), g)]
+    prev = (A_start, g, shell.snapshot())
+    for A in np.linspace(A_start, final_area * A_circle, steps + 1)[1:]:
+        g = solve_at(A)
+        history.append((A / A_circle, -_pressure(shell), g))
+        if g >= 0.0:
+            prev = (A, g, shell.snapshot())
+            continue
+        a0, g0, s0 = prev
+        a1, g1 = A, g
+        side = 0
+        a = a1
+        for _ in range(80):
+            a = a1 - g1 * (a1 - a0) / (g1 - g0)
+            shell.restore(s0)
+            g = solve_at(a)
+            if abs(g) < 1e-12 or abs(a1 - a0) < 1e-14:
+                break
+            if g > 0:
+                a0, g0, s0 = a, g, shell.snapshot()
+                if side == +1:
+                    g1 *= 0.5
+                side = +1
+            else:
+                a1, g1 = a, g
+                if side == -1:
+                    g0 *= 0.5
+                side = -1
+        return {"pressure": -_pressure(shell), "area_ratio": a / A_circle, "gap": g,
+                "history": history}
+    raise SolverError(f"no contact down to area {final_area:g} of the circle's",
+                      context="ring post-buckling")
+
+
+def _pressure(shell: Shell) -> float:
+    p = shell.w[4].x.array
+    return shell.comm.allreduce(float(p[0]) if len(p) and shell.comm.rank == 0 else 0.0)

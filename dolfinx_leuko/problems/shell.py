@@ -10,7 +10,7 @@ with the loads
 - external pressure ``p_ext`` (inward, per current length),
 - a uniform body load ``body`` (per reference length),
 - fluid tractions ``traction_n``, ``traction_t`` (outward normal and tangential, per current
-  length; fields on the S-mesh),
+  length; DG2 fields on the S-mesh),
 - bond springs (:mod:`dolfinx_leuko.physics.bonds`: density, anchors, K_s, L_b),
 - the wall repulsion (stiffness, reach, a mask).
 
@@ -50,7 +50,8 @@ def _elements():
     R1 = basix.ufl.element("DG", "interval", 0)
     R3 = basix.ufl.element("DG", "interval", 0, shape=(3,))
     DG1v = basix.ufl.element("DG", "interval", 1, shape=(2,))
-    return P2v, P2, DG1, R1, R3, DG1v
+    DG2 = basix.ufl.element("DG", "interval", 2)
+    return P2v, P2, DG1, R1, R3, DG1v, DG2
 
 
 class _ShellForms:
@@ -58,7 +59,7 @@ class _ShellForms:
 
     def __init__(self, comm, rigid: bool, n_exp: float = 1.0):
         dom = abstract_domain("interval", 2, gdim=2)
-        P2v, P2, DG1, R1, R3, DG1v = _elements()
+        P2v, P2, DG1, R1, R3, DG1v, DG2 = _elements()
         self.elements = [P2v, P2, DG1, DG1, R1] + ([R3] if rigid else [])
         spaces = [ufl.FunctionSpace(dom, e) for e in self.elements]
         self.unknowns = [ufl.Coefficient(V) for V in spaces]
@@ -70,13 +71,10 @@ class _ShellForms:
                                         "K_s", "L_b", "rep_k", "rep_h", "area_on")}
         self.consts["body"] = c((2,))
         # fields on the S-mesh
-        Vs = ufl.FunctionSpace(dom, DG1)
-        Vv = ufl.FunctionSpace(dom, DG1v)
-        self.fields = {"traction_n": ufl.Coefficient(Vs), "traction_t": ufl.Coefficient(Vs),
-                       "bond_density": ufl.Coefficient(Vs), "anchor": ufl.Coefficient(Vv),
-                       "repulsion_mask": ufl.Coefficient(Vs)}
-        self.field_elements = {"traction_n": DG1, "traction_t": DG1, "bond_density": DG1,
+        self.field_elements = {"traction_n": DG2, "traction_t": DG2, "bond_density": DG1,
                                "anchor": DG1v, "repulsion_mask": DG1}
+        self.fields = {k: ufl.Coefficient(ufl.FunctionSpace(dom, e))
+                       for k, e in self.field_elements.items()}
         u, psi, T, Q, p = self.unknowns[:5]
         cr = self.unknowns[5] if rigid else None
         k = self.consts
