@@ -105,7 +105,7 @@ def quantity(name: str, value: Any, unit: str, low: float = -math.inf,
                                  f"{unit or 'no unit'} ({type(e).__name__}: {e})") from None
     else:
         x = float(value)
-    if not (math.isfinite(x) and low <= x <= high):
+    if not (math.isfinite(x) and low - 1e-12 * abs(low) <= x <= high + 1e-12 * abs(high)):
         raise ParameterError(f"{name} = {x:g} {unit} is outside the validated range "
                              f"[{low:g}, {high:g}] {unit}")
     return x
@@ -146,8 +146,10 @@ def to_cgs(key: str, value: Any) -> float | str:
         raise ParameterError(f"parameters.{key} = {value!r}: expected a number or a string")
     if not math.isfinite(x):
         raise ParameterError(f"parameters.{key} = {value!r} is not finite")
-    lo_ok = x > p.low if p.low_open else x >= p.low
-    if not (lo_ok and x <= p.high):
+    # a relative 1e-12 of slack so that "1 um" (9.99...e-5 cm after conversion) is in range
+    lo, hi = p.low - 1e-12 * abs(p.low), p.high + 1e-12 * abs(p.high)
+    lo_ok = x > p.low if p.low_open else x >= lo
+    if not (lo_ok and x <= hi):
         br = "(" if p.low_open else "["
         raise ParameterError(
             f"parameters.{key} = {x:g} {p.unit} is outside the validated range "
@@ -205,7 +207,16 @@ def make_parameters(given: dict[str, Any] | None = None) -> Parameters:
             f"parameters.initial_contact_length = {vals['initial_contact_length']:g} cm must be "
             f"below the cell diameter {2 * vals['cell_radius']:g} cm"
         )
-    return Parameters(vals)
+    P = Parameters(vals)
+    lam = math.sqrt(P.reference_area / math.pi) / vals["cell_radius"]
+    if lam > 1.5:
+        raise ParameterError(
+            f"the enclosed area A0 = {P.reference_area:g} cm^2 (parameters.area_rule = "
+            f"{vals['area_rule']!r}, ring_width = {vals['ring_width']:g} cm) would need the "
+            f"ring's perimeter stretched by {lam:.3g}, beyond the validated 1.5: the perimeter "
+            "2*pi*cell_radius cannot enclose it"
+        )
+    return P
 
 
 def table() -> list[dict[str, Any]]:

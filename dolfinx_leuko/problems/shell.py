@@ -2,7 +2,8 @@
 
 Mixed finite elements on the reference ring (:mod:`dolfinx_leuko.geometry.ring`): u vector P2,
 ψ P2, T and Q DG1, the interior pressure p and the rigid-body multipliers c in scifem real
-spaces (separate blocks: inside ``basix.ufl.mixed_element`` a real space becomes DG0).
+spaces (separate blocks: inside ``basix.ufl.mixed_element`` a real space becomes DG0;
+:mod:`dolfinx_leuko.real_space`, on the mesh's own communicator).
 The block forms are compiled once per process (:class:`~dolfinx_leuko.forms.FormTemplate`)
 and bound to each new S-mesh. The residual is :func:`dolfinx_leuko.physics.shell.residual`
 with the loads
@@ -29,12 +30,12 @@ import numpy as np
 
 import basix.ufl
 import dolfinx
-import scifem
 import ufl
 from dolfinx import fem
 
 from dolfinx_leuko.forms import FormTemplate, abstract_domain
 from dolfinx_leuko.geometry.ring import RingMesh, sigma_of
+from dolfinx_leuko.real_space import real_functionspace
 from dolfinx_leuko.physics import bonds as bond_physics
 from dolfinx_leuko.physics import shell as phys
 from dolfinx_leuko.solvers import NewtonResult, direct_solver, newton_block
@@ -145,7 +146,9 @@ class Shell:
         self.comm = comm
         self.ring = ring
         self.rigid = rigid
-        key = (comm.py2f(), rigid, float(material.n_exp))
+        # not keyed by the communicator: the compiled code serves any (the mesh comm is a
+        # duplicate per mesh); all ranks of a communicator build shells in the same order
+        key = (rigid, float(material.n_exp))
         if key not in _FORMS:
             _FORMS[key] = _ShellForms(comm, rigid, float(material.n_exp))
         tf = self.forms = _FORMS[key]
@@ -153,7 +156,7 @@ class Shell:
         spaces = []
         for e in tf.elements:
             if e.degree == 0 and e.family_name in ("P", "DG", "Q", "DQ") and e.discontinuous:
-                spaces.append(scifem.create_real_functionspace(msh, e.reference_value_shape))
+                spaces.append(real_functionspace(msh, e.reference_value_shape))
             else:
                 spaces.append(fem.functionspace(msh, e))
         self.spaces = spaces

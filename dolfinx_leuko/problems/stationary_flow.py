@@ -120,7 +120,7 @@ class StationaryFlow:
         self.newton_pc = newton_pc
         self.prefix = prefix
         body_tags = dict(body_tags or {})
-        key = (comm.py2f(), degree, geometry_degree, viscous, tuple(sorted(body_tags.items())))
+        key = (degree, geometry_degree, viscous, tuple(sorted(body_tags.items())))
         t0 = time.perf_counter()
         if key not in _CACHE:
             _CACHE[key] = _Templates(comm, degree, geometry_degree, viscous, body_tags)

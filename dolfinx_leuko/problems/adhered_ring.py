@@ -1,0 +1,184 @@
+"""The ring held on the wall by bond springs on a fixed material zone, under a load.
+
+The reference ring (radius 1, centred at the origin) is translated so that its bottom sits a
+bond length L_b above the wall y = 0; bonds of density N_b on the material zone |σ| ≤ L/2
+are anchored at (σ, 0) below their reference positions. A load (a uniform body load per
+reference length, downward for a ring pressed onto the wall, and/or tractions) deforms the
+ring; the springs flatten its base. The bond stiffness is ramped up to its full value by
+continuation (the springs are ~10⁶ times stiffer than the ring in bending), then the load
+is applied in steps; rigid-body
+multipliers are off: the bonds hold the ring, so the resultant of all loads vanishes at
+equilibrium.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from dolfinx_leuko.geometry.ring import RingSizes, ring_mesh
+from dolfinx_leuko.problems.shell import Shell, ShellMaterial
+from dolfinx_leuko.solvers import SolverError
+
+
+@dataclass
+class AdhesionSetup:
+    """Nondimensional data of the adhered ring (units R_c, B)."""
+
+    zone_length: float          # L (units of R_c)
+    bond_stiffness: float       # K_s R²/B
+    bond_density: float         # N_b R²
+    bond_length: float          # L_b / R
+    body_load: tuple[float, float] = (0.0, -1.0)   # per reference length, units B/R³
+    repulsion_stiffness: float = 1e4
+    coarse: float = 2 * math.pi / 64
+    fine: float = 0.005
+    growth: float = 1.15
+
+    @classmethod
+    def from_parameters(cls, p, zone_length_cm: float, **kw) -> AdhesionSetup:
+        """From CGS parameters: N_b0 of eq 10, K_s, L_b of Table 1."""
+        from dolfinx_leuko.physics.kinetics import equilibrium_bond_density
+
+        R, B = p.cell_radius, p.bending_stiffness
+        nb0 = equilibrium_bond_density(p.on_rate, p.off_rate, p.receptor_density,
+                                       p.ligand_density)
+        return cls(zone_length=zone_length_cm / R, bond_stiffness=p.bond_stiffness * R**2 / B,
+                   bond_density=nb0 * R**2, bond_length=p.bond_length / R, **kw)
+
+    def sizes(self) -> RingSizes:
+        """Fine at the two zone edges, growing away; the edges are nodes."""
+        e = 0.5 * self.zone_length
+        return RingSizes(coarse=self.coarse, fine=self.fine, points=(-e, e),
+                         growth=self.growth, breaks=(-e, e))
+
+
+def bond_zone_fields(shell: Shell, setup: AdhesionSetup, fraction: float = 1.0) -> None:
+    """Bond density (a fraction of the full one) on the zone, anchors below it, the wall
+    repulsion masked off where there are bonds."""
+    V = shell.fields["bond_density"].function_space
+    s = shell.sigma(V)
+    # DG1 dofs at the zone edges belong to the cell on one side: decide by the cell midpoint
+    mid = _cell_midpoints(V)
+    inside = np.abs(mid) <= 0.5 * setup.zone_length + 1e-12
+    shell.fields["bond_density"].x.array[:] = np.where(inside, fraction * setup.bond_density,
+                                                       0.0)
+    shell.fields["repulsion_mask"].x.array[:] = np.where(inside, 0.0, 1.0)
+    Va = shell.fields["anchor"].function_space
+    sa = shell.sigma(Va)
+    mida = _cell_midpoints(Va)
+    ins = np.abs(mida) <= 0.5 * setup.zone_length + 1e-12
+    anchor = np.column_stack([sa, np.zeros_like(sa)])
+    far = np.column_stack([sa, np.full_like(sa, -1.0)])
+    shell.fields["anchor"].x.array[:] = np.where(ins[:, None], anchor, far).ravel()
+    del s
+
+
+def _cell_midpoints(V) -> np.ndarray:
+    """σ of the midpoint of the cell that owns each dof of a DG space (local dofs)."""
+    from dolfinx_leuko.geometry.ring import sigma_of
+
+    msh = V.mesh
+    dm = V.dofmap
+    nc = msh.topology.index_map(1).size_local + msh.topology.index_map(1).num_ghosts
+    x = V.tabulate_dof_coordinates()[:, :2]
+    out = np.zeros(len(x))
+    for c in range(nc):
+        dofs = dm.cell_dofs(c)
+        m = x[dofs].mean(axis=0)
+        out[dofs] = sigma_of(m / np.linalg.norm(m))
+    return out
+
+
+def solve_adhered_ring(comm, material: ShellMaterial, area: float, setup: AdhesionSetup,
+                       ramp: tuple[float, ...] = (1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 0.1, 0.3, 1.0),
+                       context: str = "adhered ring") -> Shell:
+    """Build the ring, translate it onto the wall and ramp the bonds to full stiffness.
+
+    A failed continuation step is cut in half (in log of the stiffness) up to 8 times;
+    SolverError otherwise, with the history.
+    """
+    ring = ring_mesh(comm, setup.sizes())
+    shell = Shell(ring, material, area=area, rigid=False, prefix="adhered_")
+    c = shell.constants
+    c["K_s"].value = setup.bond_stiffness
+    c["L_b"].value = setup.bond_length
+    c["rep_k"].value = setup.repulsion_stiffness
+    c["rep_h"].value = setup.bond_length
+    c["body"].value[:] = 0.0
+    # start: the circle of the prescribed area, its bottom a bond length above the wall
+    lam = math.sqrt(area / math.pi)
+    T_circle = material.T_pre + material.E * (lam - 1.0)
+    shell.set_uniform_state(lam, T_circle, T_circle / lam)
+    lift = lam + setup.bond_length
+    shell.w[0].interpolate(lambda x: np.vstack([(lam - 1.0) * x[0],
+                                                (lam - 1.0) * x[1] + lift]))
+    done = 0.0
+    for target in ramp:
+        step = target
+        cuts = 0
+        while True:
+            snap = shell.snapshot()
+            bond_zone_fields(shell, setup, step)
+            try:
+                shell.solve(context=f"{context}, bonds at {step:.3g} of full", max_it=40)
+                done = step
+                break
+            except SolverError:
+                shell.restore(snap)
+                cuts += 1
+                if cuts > 8:
+                    raise
+                step = math.sqrt(max(done, 1e-9) * step)
+        if done < target:
+            # reached an intermediate value: go on to the target
+            bond_zone_fields(shell, setup, target)
+            shell.solve(context=f"{context}, bonds at {target:.3g} of full", max_it=40)
+    # then the load, in steps
+    for f in (0.25, 0.5, 0.75, 1.0):
+        c["body"].value[:] = np.asarray(setup.body_load) * f
+        shell.solve(context=f"{context}, load at {f:.2f}", max_it=40)
+    return shell
+
+
+def bond_profile(shell: Shell, setup: AdhesionSetup) -> dict:
+    """Bond stretch ξ and force f = K_s ξ along the zone, the tension zones at both edges.
+
+    Returns σ, ξ, the bond force per bond (units B/R), the maximum bond force and the widths
+    of the tension (ξ > 0) zones at the trailing (σ < 0) and leading edges, and the bond
+    resultant.
+    """
+    from dolfinx_leuko.geometry.ring import position
+
+    s, u = shell.gather("u")
+    out = {}
+    if shell.comm.rank == 0:
+        L = setup.zone_length
+        keep = np.abs(s) <= 0.5 * L + 1e-12
+        s, u = s[keep], u[keep]
+        x = position(s) + u
+        anchor = np.column_stack([s, np.zeros_like(s)])
+        d = x - anchor
+        xi = np.linalg.norm(d, axis=1) - setup.bond_length
+        force = setup.bond_stiffness * xi
+        tilt = np.degrees(np.arctan2(np.abs(d[:, 1]), np.abs(d[:, 0])))
+
+        def zone(ss, xx):
+            """From the edge (first point) inward to the first zero of ξ (interpolated)."""
+            if xx[0] <= 0:
+                return 0.0
+            for k in range(1, len(xx)):
+                if xx[k] <= 0:
+                    t = xx[k - 1] / (xx[k - 1] - xx[k])
+                    return float(abs(ss[k - 1] + t * (ss[k] - ss[k - 1]) - ss[0]))
+            return float(abs(ss[-1] - ss[0]))
+
+        out = {"sigma": s, "stretch": xi, "force": force, "tilt_deg": tilt,
+               "max_force": float(np.abs(force).max()),
+               "tension_zone_trailing": zone(s, xi),
+               "tension_zone_leading": zone(s[::-1], xi[::-1])}
+    out = shell.comm.bcast(out, root=0)
+    out["bond_resultant"] = shell.bond_resultant()
+    return out
