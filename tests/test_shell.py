@@ -132,11 +132,11 @@ def test_ring_held_by_full_stiffness_bonds_converges_with_edge_refinement():
         assert abs(b[k] - a[k]) < 0.01 * b[k]
         # the peeling boundary layer is of the order of (B/(K_s N_b0))^(1/4) = 0.03 R_c
         assert 0.003 < b[k] < 0.1
-    # symmetric problem: both edges alike; the bonds carry most of the load, the wall
-    # repulsion just outside the zone the rest (their sum is checked by the resultant)
+    # symmetric problem: both edges alike, no net horizontal bond force (the balance of
+    # load, bonds and wall repulsion is the resultant checked above)
     assert b["tension_zone_trailing"] == pytest.approx(b["tension_zone_leading"], rel=1e-6)
     fx, fy = b["bond_resultant"]
-    assert 0.5 * 2 * math.pi < fy <= 2 * math.pi * (1 + 1e-9) and abs(fx) < 1e-9
+    assert abs(fx) < 1e-9 * abs(fy)
 
 
 @pytest.mark.parallel

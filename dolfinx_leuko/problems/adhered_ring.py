@@ -36,6 +36,7 @@ class AdhesionSetup:
     coarse: float = 2 * math.pi / 64
     fine: float = 0.005
     growth: float = 1.15
+    anchor_stretch: float = 1.0  # anchors at x = λ σ (set by solve_adhered_ring)
 
     @classmethod
     def from_parameters(cls, p, zone_length_cm: float, **kw) -> AdhesionSetup:
@@ -55,9 +56,14 @@ class AdhesionSetup:
                          growth=self.growth, breaks=(-e, e))
 
 
-def bond_zone_fields(shell: Shell, setup: AdhesionSetup, fraction: float = 1.0) -> None:
-    """Bond density (a fraction of the full one) on the zone, anchors below it, the wall
-    repulsion masked off where there are bonds."""
+def bond_zone_fields(shell: Shell, setup: AdhesionSetup, fraction: float = 1.0,
+                     stretch: float = 1.0) -> None:
+    """Bond density (a fraction of the full one) on the zone, anchors below it.
+
+    The anchors lie on the wall under the material points of the ring as it was when the
+    bonds formed: the circle of stretch ``stretch`` (the ring is pre-compressed when it
+    encloses less than πR²), at x = λ σ.
+    """
     V = shell.fields["bond_density"].function_space
     s = shell.sigma(V)
     # DG1 dofs at the zone edges belong to the cell on one side: decide by the cell midpoint
@@ -65,12 +71,14 @@ def bond_zone_fields(shell: Shell, setup: AdhesionSetup, fraction: float = 1.0) 
     inside = np.abs(mid) <= 0.5 * setup.zone_length + 1e-12
     shell.fields["bond_density"].x.array[:] = np.where(inside, fraction * setup.bond_density,
                                                        0.0)
-    shell.fields["repulsion_mask"].x.array[:] = np.where(inside, 0.0, 1.0)
+    # the wall repels everywhere (its reach, half a bond length, is below bonds at rest):
+    # without it a compressed spring can pass through zero length to its mirror image
+    shell.fields["repulsion_mask"].x.array[:] = 1.0
     Va = shell.fields["anchor"].function_space
     sa = shell.sigma(Va)
     mida = _cell_midpoints(Va)
     ins = np.abs(mida) <= 0.5 * setup.zone_length + 1e-12
-    anchor = np.column_stack([sa, np.zeros_like(sa)])
+    anchor = np.column_stack([stretch * sa, np.zeros_like(sa)])
     far = np.column_stack([sa, np.full_like(sa, -1.0)])
     shell.fields["anchor"].x.array[:] = np.where(ins[:, None], anchor, far).ravel()
     del s
@@ -106,10 +114,11 @@ def solve_adhered_ring(comm, material: ShellMaterial, area: float, setup: Adhesi
     c["K_s"].value = setup.bond_stiffness
     c["L_b"].value = setup.bond_length
     c["rep_k"].value = setup.repulsion_stiffness
-    c["rep_h"].value = setup.bond_length
+    c["rep_h"].value = 0.5 * setup.bond_length
     c["body"].value[:] = 0.0
     # start: the circle of the prescribed area, its bottom a bond length above the wall
     lam = math.sqrt(area / math.pi)
+    setup.anchor_stretch = lam
     T_circle = material.T_pre + material.E * (lam - 1.0)
     shell.set_uniform_state(lam, T_circle, T_circle / lam)
     lift = lam + setup.bond_length
@@ -121,7 +130,7 @@ def solve_adhered_ring(comm, material: ShellMaterial, area: float, setup: Adhesi
         cuts = 0
         while True:
             snap = shell.snapshot()
-            bond_zone_fields(shell, setup, step)
+            bond_zone_fields(shell, setup, step, setup.anchor_stretch)
             try:
                 shell.solve(context=f"{context}, bonds at {step:.3g} of full", max_it=40)
                 done = step
@@ -134,7 +143,7 @@ def solve_adhered_ring(comm, material: ShellMaterial, area: float, setup: Adhesi
                 step = math.sqrt(max(done, 1e-9) * step)
         if done < target:
             # reached an intermediate value: go on to the target
-            bond_zone_fields(shell, setup, target)
+            bond_zone_fields(shell, setup, target, setup.anchor_stretch)
             shell.solve(context=f"{context}, bonds at {target:.3g} of full", max_it=40)
     # then the load, in steps
     for f in (0.25, 0.5, 0.75, 1.0):
@@ -159,7 +168,7 @@ def bond_profile(shell: Shell, setup: AdhesionSetup) -> dict:
         keep = np.abs(s) <= 0.5 * L + 1e-12
         s, u = s[keep], u[keep]
         x = position(s) + u
-        anchor = np.column_stack([s, np.zeros_like(s)])
+        anchor = np.column_stack([setup.anchor_stretch * s, np.zeros_like(s)])
         d = x - anchor
         xi = np.linalg.norm(d, axis=1) - setup.bond_length
         force = setup.bond_stiffness * xi
