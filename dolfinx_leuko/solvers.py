@@ -43,12 +43,19 @@ def ksp_reason(ksp: PETSc.KSP) -> str:
 
 
 def direct_solver(comm: MPI.Comm, prefix: str, solver: str = "mumps",
-                  krylov: str = "preonly", rtol: float = 1e-12) -> PETSc.KSP:
+                  krylov: str = "preonly", rtol: float = 1e-12,
+                  mumps_icntl: dict[int, int] | None = None) -> PETSc.KSP:
     """A KSP with an LU factorisation (MUMPS by default) as its preconditioner.
 
     ``krylov = "gmres"`` makes the factor a preconditioner for another operator (e.g. the
     Stokes factor for the Navier–Stokes Jacobian at small Re); then ``reuse`` the factor.
+    ``mumps_icntl`` sets MUMPS controls (e.g. {7: 6}: the QAMD ordering, for matrices with
+    the dense rows of multipliers) unless the user's PETSc options already do.
     """
+    opts = PETSc.Options()
+    for k, v in (mumps_icntl or {}).items():
+        if not opts.hasName(f"{prefix}mat_mumps_icntl_{k}"):
+            opts[f"{prefix}mat_mumps_icntl_{k}"] = v
     ksp = PETSc.KSP().create(comm)
     ksp.setOptionsPrefix(prefix)
     ksp.setType(krylov)

@@ -186,7 +186,8 @@ class Shell:
         self.fields["repulsion_mask"].x.array[:] = 1.0
         # anchors far below the ring where there are no bonds (the spring law needs x != a)
         self.fields["anchor"].interpolate(lambda x: np.vstack([x[0], x[1] - 1.0]))
-        self.ksp = direct_solver(comm, prefix)
+        # QAMD ordering: the real-space multipliers make dense rows (halves the solve time)
+        self.ksp = direct_solver(comm, prefix, mumps_icntl={7: 6})
         self.last: NewtonResult | None = None
 
     # -- parameters ------------------------------------------------------------------------
