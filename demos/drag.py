@@ -32,8 +32,8 @@ rows = []
 for lc in contacts:
     for tau in taus:
         scene = load_scene(None, [f"parameters.wall_shear_stress={tau}",
-                                  f'geometry.contact_length="{lc}"',
-                                  f"resolution.level={level}",
+                                  f'shape.contact_length="{lc}"',
+                                  f"mesh.level={level}",
                                   f"name=\"drag-{lc.replace(' ', '')}-{tau:g}\""])
         s = drag.run(scene, out / scene.name, comm)
         rows.append((lc, tau, s["drag_force_dyn"], s["torque_dyn_cm"],
