@@ -90,67 +90,100 @@ class NewtonResult:
     solve_s: float = 0.0
 
 
+def _newton_loop(assemble_residual: Callable, assemble_jacobian: Callable, update: Callable,
+                 b: PETSc.Vec, dx: PETSc.Vec, ksp: PETSc.KSP, rtol: float, atol: float,
+                 stol: float, max_it: int, max_step: float | None, context: str,
+                 on_iterate: Callable | None = None) -> NewtonResult:
+    """The Newton iteration shared by :func:`newton` and :func:`newton_block`.
+
+    ``assemble_residual()`` fills ``b`` with F(u) (boundary rows set), ``assemble_jacobian()``
+    the matrix of ``ksp``, ``update(dx)`` adds the step to the unknowns and returns ‖x‖∞.
+    Converged when ‖F‖ ≤ max(atol, rtol ‖F₀‖), or when the step is below round-off,
+    ‖δ‖∞ ≤ stol max(1, ‖x‖∞), while ‖F‖ has stopped falling (the round-off floor of a stiff
+    problem, e.g. a nearly inextensible ring). ``max_step`` caps ‖δ‖∞ (a damped step).
+    """
+    res = NewtonResult(0)
+    for it in range(max_it + 1):
+        t0 = time.perf_counter()
+        assemble_residual()
+        norm = b.norm()
+        res.assembly_s += time.perf_counter() - t0
+        res.history.append(norm)
+        if on_iterate is not None:
+            on_iterate(it, norm)
+        if norm != norm:  # NaN
+            raise SolverError("Newton residual is NaN", res.history, context=context)
+        if norm <= max(atol, rtol * res.history[0]):
+            res.iterations = it
+            return res
+        if it == max_it:
+            break
+        t0 = time.perf_counter()
+        assemble_jacobian()
+        b.scale(-1.0)
+        t1 = time.perf_counter()
+        res.assembly_s += t1 - t0
+        res.linear_iterations.append(
+            solve_linear(ksp, b, dx, context=f"{context} Newton step {it + 1}"))
+        res.solve_s += time.perf_counter() - t1
+        m = dx.norm(PETSc.NormType.INFINITY)
+        if max_step is not None and m > max_step:
+            dx.scale(max_step / m)
+        xmax = update(dx)
+        if (m <= stol * max(1.0, xmax) and len(res.history) > 2
+                and norm > 0.1 * res.history[-2]):
+            res.iterations = it + 1
+            res.history.append(norm)  # not re-assembled: the floor
+            return res
+    raise SolverError(f"Newton did not converge in {max_it} iterations", res.history,
+                      context=context)
+
+
 def newton(residual: fem.Form, jacobian: fem.Form, u: fem.Function, bcs: list,
            ksp: PETSc.KSP, preconditioner: PETSc.Mat | None = None, rtol: float = 1e-10,
            atol: float = 1e-12, max_it: int = 25, context: str = "",
-           on_iterate: Callable | None = None) -> NewtonResult:
+           on_iterate: Callable | None = None, stol: float = 0.0) -> NewtonResult:
     """Newton's method for F(u) = 0 with Dirichlet conditions ``bcs`` on ``u``.
 
-    Converged when ‖F‖ ≤ max(atol, rtol ‖F₀‖) (the residual with the Dirichlet rows set to
-    the boundary-value mismatch). ``preconditioner``: a fixed matrix whose factor the KSP
-    reuses (e.g. Stokes), instead of factorising every Jacobian.
+    The residual has its Dirichlet rows set to the boundary-value mismatch (lifting).
+    ``preconditioner``: a fixed matrix whose factor the KSP reuses (e.g. Stokes), instead of
+    factorising every Jacobian. Convergence as in :func:`_newton_loop`.
     """
-    V = u.function_space
     A = fem_petsc.create_matrix(jacobian)
     b = fem_petsc.create_vector(residual)
     du = fem_petsc.create_vector(residual)
     x = u.x.petsc_vec
-    res = NewtonResult(0)
+
+    def assemble_residual():
+        with b.localForm() as bl:
+            bl.set(0.0)
+        fem_petsc.assemble_vector(b, residual)
+        fem_petsc.apply_lifting(b, [jacobian], [bcs], x0=[x], alpha=-1.0)
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        fem_petsc.set_bc(b, bcs, x, -1.0)
+
+    def assemble_jacobian():
+        A.zeroEntries()
+        fem_petsc.assemble_matrix(A, jacobian, bcs=bcs)
+        A.assemble()
+
+    def update(d):
+        x.axpy(1.0, d)
+        x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+        return x.norm(PETSc.NormType.INFINITY)
+
     try:
         if preconditioner is not None:
             ksp.setOperators(A, preconditioner)
             ksp.getPC().setReusePreconditioner(True)
         else:
             ksp.setOperators(A)
-        for it in range(max_it + 1):
-            t0 = time.perf_counter()
-            with b.localForm() as bl:
-                bl.set(0.0)
-            fem_petsc.assemble_vector(b, residual)
-            fem_petsc.apply_lifting(b, [jacobian], [bcs], x0=[x], alpha=-1.0)
-            b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-            fem_petsc.set_bc(b, bcs, x, -1.0)
-            norm = b.norm()
-            res.assembly_s += time.perf_counter() - t0
-            res.history.append(norm)
-            if on_iterate is not None:
-                on_iterate(it, norm)
-            if norm != norm:  # NaN
-                raise SolverError("Newton residual is NaN", res.history, context=context)
-            if norm <= max(atol, rtol * res.history[0]):
-                res.iterations = it
-                return res
-            if it == max_it:
-                break
-            t0 = time.perf_counter()
-            A.zeroEntries()
-            fem_petsc.assemble_matrix(A, jacobian, bcs=bcs)
-            A.assemble()
-            b.scale(-1.0)
-            t1 = time.perf_counter()
-            res.assembly_s += t1 - t0
-            res.linear_iterations.append(
-                solve_linear(ksp, b, du, context=f"{context} Newton step {it + 1}"))
-            res.solve_s += time.perf_counter() - t1
-            x.axpy(1.0, du)
-            x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
-        raise SolverError(f"Newton did not converge in {max_it} iterations", res.history,
-                          context=context)
+        return _newton_loop(assemble_residual, assemble_jacobian, update, b, du, ksp, rtol,
+                            atol, stol, max_it, None, context, on_iterate)
     finally:
         A.destroy()
         b.destroy()
         du.destroy()
-        del V
 
 
 def newton_block(residuals: list, jacobians: list[list], functions: list[fem.Function],
@@ -160,67 +193,42 @@ def newton_block(residuals: list, jacobians: list[list], functions: list[fem.Fun
     """Newton's method for a block system F_i(u_0, ..., u_m) = 0 (no Dirichlet conditions).
 
     The blocks are assembled into one monolithic PETSc matrix (MUMPS copes with the zero
-    diagonal blocks of the multipliers). Converged when ‖F‖ ≤ max(atol, rtol ‖F₀‖), or when
-    the update is below round-off, ‖δ‖∞ ≤ stol max(1, ‖x‖∞), while ‖F‖ has stopped falling
-    (the round-off floor of a stiff problem, e.g. a nearly inextensible ring).
-    ``max_step`` caps the ∞-norm of an update (a damped step) when the iterate is far off.
+    diagonal blocks of the multipliers). Convergence as in :func:`_newton_loop`.
     """
-    from dolfinx.cpp.la.petsc import get_local_vectors, scatter_local_vectors
+    from dolfinx.cpp.la.petsc import get_local_vectors
 
     maps = [(f.function_space.dofmap.index_map, f.function_space.dofmap.index_map_bs)
             for f in functions]
     A = fem_petsc.create_matrix_block(jacobians)
     b = fem_petsc.create_vector_block(residuals)
     dx = fem_petsc.create_vector_block(residuals)
-    res = NewtonResult(0)
+    comm = functions[0].function_space.mesh.comm
+
+    def assemble_residual():
+        with b.localForm() as bl:
+            bl.set(0.0)
+        fem_petsc.assemble_vector_block(b, residuals, jacobians, bcs=[])
+        b.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+
+    def assemble_jacobian():
+        A.zeroEntries()
+        fem_petsc.assemble_matrix_block(A, jacobians, bcs=[])
+        A.assemble()
+
+    def update(d):
+        xmax = 0.0
+        for f, part in zip(functions, get_local_vectors(d, maps)):
+            n = len(part)
+            f.x.array[:n] += part
+            f.x.scatter_forward()
+            xmax = max(xmax, float(np.abs(f.x.array[:n]).max()) if n else 0.0)
+        return comm.allreduce(xmax, op=MPI.MAX)
+
     try:
         ksp.setOperators(A)
-        for it in range(max_it + 1):
-            t0 = time.perf_counter()
-            with b.localForm() as bl:
-                bl.set(0.0)
-            fem_petsc.assemble_vector_block(b, residuals, jacobians, bcs=[])
-            b.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
-            norm = b.norm()
-            res.assembly_s += time.perf_counter() - t0
-            res.history.append(norm)
-            if norm != norm:
-                raise SolverError("Newton residual is NaN", res.history, context=context)
-            if norm <= max(atol, rtol * res.history[0]):
-                res.iterations = it
-                return res
-            if it == max_it:
-                break
-            t0 = time.perf_counter()
-            A.zeroEntries()
-            fem_petsc.assemble_matrix_block(A, jacobians, bcs=[])
-            A.assemble()
-            t1 = time.perf_counter()
-            res.assembly_s += t1 - t0
-            b.scale(-1.0)
-            res.linear_iterations.append(
-                solve_linear(ksp, b, dx, context=f"{context} Newton step {it + 1}"))
-            res.solve_s += time.perf_counter() - t1
-            m = dx.norm(PETSc.NormType.INFINITY)
-            if max_step is not None and m > max_step:
-                dx.scale(max_step / m)
-            parts = get_local_vectors(dx, maps)
-            xmax = 0.0
-            for f, d in zip(functions, parts):
-                n = len(d)
-                f.x.array[:n] += d
-                f.x.scatter_forward()
-                xmax = max(xmax, float(np.abs(f.x.array[:n]).max()) if n else 0.0)
-            xmax = functions[0].function_space.mesh.comm.allreduce(xmax, op=MPI.MAX)
-            if (m <= stol * max(1.0, xmax) and len(res.history) > 2
-                    and norm > 0.1 * res.history[-2]):
-                res.iterations = it + 1
-                res.history.append(norm)  # not re-assembled: the floor
-                return res
-        raise SolverError(f"Newton did not converge in {max_it} iterations", res.history,
-                          context=context)
+        return _newton_loop(assemble_residual, assemble_jacobian, update, b, dx, ksp, rtol,
+                            atol, stol, max_it, max_step, context)
     finally:
         A.destroy()
         b.destroy()
         dx.destroy()
-        del scatter_local_vectors
