@@ -1,18 +1,175 @@
-"""Receptor-ligand bond kinetics (eqs 7-10)."""
+"""Receptor-ligand bond kinetics (eqs 7-10): rate laws and the update of N_b over a step.
+
+In the Lagrangian frame of the shell (bonds attached to material points), eq 7 loses its
+convective term: at each material point
+
+    dN/dt = K+ (N_l − N)(N_r − N) − K− N,                                        (7)
+
+with rates that depend on the bond stretch ξ through a rate law. The paper's family (Dembo
+et al. 1988, ref 5): K+ = K+0 exp(−K_ts ξ²/2k_BT) (eq 8) and
+
+    K− = K−0 exp(+(K_s − K_ts) ξ²/2k_BT)                                          (9)
+
+— the printed eq 9 has a minus sign, which would make stretched slip bonds (K_ts < K_s) live
+longer, against ref 5 and the paper's own Fig 11(c); we use the corrected sign. K_ts = K_s is
+an ideal bond (stretch-independent off-rate), K_ts > K_s a catch bond. Bell's model (ref 3)
+is the second law: K− = K−0 exp(γ K_s |ξ| / k_BT), K+ = K+0.
+
+For rates frozen over a step, eq 7 is a Riccati equation with the exact solution
+
+    N(t) = N₋ + (N₀ − N₋)(N₊ − N₋) e^{−λt} / ((N₊ − N₀) + (N₀ − N₋) e^{−λt}),
+
+N∓ the roots of the right-hand side (N₋ ≤ min(N_r, N_l) ≤ N₊), λ = K+ (N₊ − N₋): that is the
+update used (exact at fixed stretch, unconditionally stable and bounded in [0, min(N_r, N_l)]);
+backward Euler is offered for comparison.
+"""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+BOLTZMANN = 1.380649e-16  # erg/K
 
 
 def equilibrium_bond_density(on_rate: float, off_rate: float, receptors: float,
                              ligands: float) -> float:
-    """N_b0, the smaller root of 0 = K+0 (N_l - N)(N_r - N) - K-0 N (eq 10).
+    """N_b0, the smaller root of 0 = K+0 (N_l − N)(N_r − N) − K−0 N (eq 10).
 
-    Written in the cancellation-free form 2c / (b + sqrt(b² - 4ac)) of the quadratic
-    K+0 N² - (K+0 (N_l + N_r) + K-0) N + K+0 N_l N_r = 0.
+    Written in the cancellation-free form 2c / (b + sqrt(b² − 4ac)) of the quadratic
+    K+0 N² − (K+0 (N_l + N_r) + K−0) N + K+0 N_l N_r = 0.
     """
     a = on_rate
     b = on_rate * (receptors + ligands) + off_rate
     c = on_rate * receptors * ligands
     return 2.0 * c / (b + math.sqrt(b * b - 4.0 * a * c))
+
+
+class RateLaw(Protocol):
+    """A rate law: forward and reverse rates as functions of the bond stretch ξ (cm)."""
+
+    def on_rate(self, xi: np.ndarray) -> np.ndarray:
+        """K+ (cm²/s)."""
+
+    def off_rate(self, xi: np.ndarray) -> np.ndarray:
+        """K− (1/s)."""
+
+
+@dataclass(frozen=True)
+class DemboRates:
+    """Eqs 8-9 (with the corrected sign of eq 9): slip (K_ts < K_s), ideal, catch bonds."""
+
+    on_rate0: float
+    off_rate0: float
+    bond_stiffness: float
+    transition_stiffness: float
+    kBT: float
+
+    @property
+    def kind(self) -> str:
+        """'slip', 'ideal' or 'catch'."""
+        d = self.bond_stiffness - self.transition_stiffness
+        return "ideal" if d == 0 else ("slip" if d > 0 else "catch")
+
+    def on_rate(self, xi):
+        """K+ = K+0 exp(−K_ts ξ²/2k_BT) (eq 8)."""
+        return self.on_rate0 * np.exp(-self.transition_stiffness * np.square(xi)
+                                      / (2.0 * self.kBT))
+
+    def off_rate(self, xi):
+        """K− = K−0 exp((K_s − K_ts) ξ²/2k_BT) (eq 9, sign corrected)."""
+        e = (self.bond_stiffness - self.transition_stiffness) * np.square(xi) / (2.0 * self.kBT)
+        return self.off_rate0 * np.exp(np.minimum(e, 700.0))
+
+
+@dataclass(frozen=True)
+class BellRates:
+    """Bell (1978): K− = K−0 exp(γ f/k_BT), f = K_s |ξ|; K+ = K+0 (γ: reactive compliance)."""
+
+    on_rate0: float
+    off_rate0: float
+    bond_stiffness: float
+    compliance: float
+    kBT: float
+
+    def on_rate(self, xi):
+        """K+ = K+0."""
+        return np.full_like(np.asarray(xi, dtype=float), self.on_rate0)
+
+    def off_rate(self, xi):
+        """K− = K−0 exp(γ K_s |ξ| / k_BT)."""
+        e = self.compliance * self.bond_stiffness * np.abs(xi) / self.kBT
+        return self.off_rate0 * np.exp(np.minimum(e, 700.0))
+
+
+def rate_law_of(p, law: str = "dembo", compliance: float = 5e-8) -> RateLaw:
+    """The rate law of a parameter set: ``"dembo"`` (eqs 8-9) or ``"bell"``."""
+    kBT = BOLTZMANN * p.temperature
+    if law == "dembo":
+        return DemboRates(p.on_rate, p.off_rate, p.bond_stiffness, p.transition_stiffness, kBT)
+    if law == "bell":
+        return BellRates(p.on_rate, p.off_rate, p.bond_stiffness, compliance, kBT)
+    raise ValueError(f"bonds.rate_law = {law!r} is not one of 'dembo', 'bell'")
+
+
+def rate(N, kp, km, Nr, Nl):
+    """Right-hand side of eq 7: K+ (N_l − N)(N_r − N) − K− N."""
+    return kp * (Nl - N) * (Nr - N) - km * N
+
+
+def _roots(kp, km, Nr, Nl):
+    """N₋ ≤ N₊, the roots of K+ (N_l − N)(N_r − N) − K− N (cancellation-free)."""
+    b = kp * (Nr + Nl) + km
+    c = kp * Nr * Nl
+    disc = np.sqrt(np.maximum(b * b - 4.0 * kp * c, 0.0))
+    n_minus = 2.0 * c / (b + disc)
+    n_plus = np.where(kp > 0, (b + disc) / (2.0 * np.where(kp > 0, kp, 1.0)), np.inf)
+    return n_minus, n_plus
+
+
+def step_exact(N0, dt, kp, km, Nr, Nl):
+    """N after a step dt of eq 7 with frozen rates: the exact Riccati solution.
+
+    Bounded in [0, min(N_r, N_l)] for any dt ≥ 0 (N tends to N₋ monotonically).
+    """
+    N0 = np.asarray(N0, dtype=float)
+    n_m, n_p = _roots(kp, km, Nr, Nl)
+    lam = kp * (n_p - n_m)
+    # pure decay where K+ = 0: N0 e^{−K− dt}
+    with np.errstate(over="ignore", invalid="ignore"):
+        e = np.exp(-np.where(np.isfinite(lam), lam, 0.0) * dt)
+        finite = np.isfinite(n_p)
+        num = (N0 - n_m) * (n_p - n_m) * e
+        den = (n_p - N0) + (N0 - n_m) * e
+        riccati = n_m + num / np.where(den != 0, den, 1.0)
+    decay = N0 * np.exp(-km * dt)
+    out = np.where(finite, riccati, decay)
+    return np.clip(out, 0.0, np.minimum(Nr, Nl))
+
+
+def step_backward_euler(N0, dt, kp, km, Nr, Nl):
+    """N after a backward-Euler step of eq 7 (first order; the root in [0, min(N_r, N_l)])."""
+    N0 = np.asarray(N0, dtype=float)
+    a = kp * dt
+    b = 1.0 + dt * (kp * (Nr + Nl) + km)
+    c = N0 + dt * kp * Nr * Nl
+    disc = np.sqrt(np.maximum(b * b - 4.0 * a * c, 0.0))
+    return 2.0 * c / (b + disc)
+
+
+def analytic_fixed_stretch(t, N0, kp, km, Nr, Nl):
+    """The exact N(t) of eq 7 at a fixed stretch (the Riccati solution, for tests)."""
+    return step_exact(N0, t, kp, km, Nr, Nl)
+
+
+def limit_step(N, dt, kp, km, Nr, Nl, max_change: float, scale: float) -> float:
+    """The step dt cut so that the change of N over it is at most ``max_change`` × ``scale``
+    (the density scale, e.g. N_b0), estimated from the rate at the start of the step."""
+    r = np.abs(rate(N, kp, km, Nr, Nl))
+    rmax = float(np.max(r)) if np.size(r) else 0.0
+    if rmax <= 0.0:
+        return dt
+    return min(dt, max_change * scale / rmax)
