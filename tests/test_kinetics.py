@@ -70,8 +70,12 @@ def test_large_steps_stay_bounded():
             fast = kp * (n_p - n_m) * dt > 50
             assert fast.sum() > 5
             # (exactly for the Riccati step; backward Euler is off by O(1/(λ dt)))
-            tol = 1e-6 if step is kin.step_exact else 2.0 / (kp[fast] * (n_p - n_m)[fast] * dt)
-            assert np.all(np.abs(N[fast] - n_m[fast]) <= tol * n_m[fast] + 1e-12 * NR)
+            lam_dt = kp[fast] * (n_p - n_m)[fast] * dt
+            err = np.abs(N[fast] - n_m[fast])
+            if step is kin.step_exact:
+                assert np.all(err <= 1e-6 * n_m[fast] + 1e-12 * NR)
+            else:
+                assert np.all(err <= 2.0 * np.abs(N0 - n_m[fast]) / lam_dt + 1e-12 * NR)
 
 
 def test_initial_density_table1():
