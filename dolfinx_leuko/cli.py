@@ -35,9 +35,17 @@ def derived_numbers(scene) -> dict:
     """Numbers derived from a scene's parameters, reported by ``--dry-run``."""
     from dolfinx_leuko.scaling import Scaling, reynolds_number
 
+    from dolfinx_leuko.physics.kinetics import rate_law_of
+
     p = scene.physical()
     s = Scaling.from_parameters(p)
+    kind = rate_law_of(p).kind
+    notes = {"slip": "K_ts < K_s: slip bond (breaks faster when stretched)",
+             "ideal": "K_ts = K_s: ideal bond (off-rate independent of stretch)",
+             "catch": "K_ts > K_s: catch bond (breaks slower when stretched); allowed"}
     return {
+        "bond_kind": kind,
+        "bond_kind_note": notes[kind],
         "initial_bond_density_cm2": s.density,
         "thermal_energy_erg": p.kBT,
         "reference_area_cm2": p.reference_area,
