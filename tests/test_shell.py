@@ -168,3 +168,61 @@ def test_forms_compiled_once_per_process():
 def test_bad_shell_parameters(key, value, words):
     with pytest.raises(ParameterError, match=words):
         make_parameters({key: value})
+
+
+@pytest.mark.parallel
+def test_transfer_between_s_meshes():
+    """A smooth state moved onto a graded mesh (refinement elsewhere) is reproduced to the
+    interpolation error of the source (P2: h³, DG1: h²), which falls with the source's h."""
+    from dolfinx_leuko.problems.shell import transfer
+
+    comm = MPI.COMM_WORLD
+    exact = {
+        "u": lambda s: np.stack([0.1 * np.cos(3 * s), 0.05 * np.sin(2 * s)], axis=-1),
+        "psi": lambda s: 0.2 * np.sin(s) + 0.1 * np.cos(4 * s),
+        "T": lambda s: 1.0 + 0.3 * np.cos(2 * s),
+    }
+    target = Shell(ring_mesh(comm, RingSizes(coarse=0.2, fine=0.01, points=(-0.4, 0.7))),
+                   ShellMaterial(E=10.0, T_pre=0.0), area=math.pi)
+    errs = {k: [] for k in exact}
+    for n in (32, 64, 128):
+        src = uniform_ring(comm, n, 10.0)
+        for k, (i, name) in zip(exact, enumerate(("u", "psi", "T"))):
+            f = src.w[i]
+            s = src.sigma(f.function_space)
+            f.x.array[:] = np.asarray(exact[name](s)).ravel()
+        src.w[4].x.array[:] = 2.5
+        transfer(src, target)
+        assert np.allclose(target.w[4].x.array, 2.5)
+        for i, name in enumerate(("u", "psi", "T")):
+            f = target.w[i]
+            s = target.sigma(f.function_space)
+            e = np.abs(f.x.array - np.asarray(exact[name](s)).ravel())
+            errs[name].append(comm.allreduce(e.max(initial=0.0), op=MPI.MAX))
+    for name, order in (("u", 2.8), ("psi", 2.8), ("T", 1.8)):
+        rates = [math.log2(a / b) for a, b in zip(errs[name][:-1], errs[name][1:])]
+        assert min(rates) > order, (name, errs[name], rates)
+
+
+def test_adhered_state_transferred_to_a_finer_mesh_converges_at_once():
+    """The edge refinement follows the contact edges: a converged state moved to a finer
+    S-mesh is an initial guess from which Newton converges in a few steps."""
+    from dolfinx_leuko.problems.adhered_ring import bond_zone_fields
+    from dolfinx_leuko.problems.shell import transfer
+
+    comm = MPI.COMM_WORLD
+    sh, setup, _ = adhered(comm, 0.005)
+    p = make_parameters()
+    fine = AdhesionSetup.from_parameters(p, 4e-4, fine=0.0025)
+    fine.anchor_stretch = setup.anchor_stretch
+    new = Shell(ring_mesh(comm, fine.sizes()), ShellMaterial.from_parameters(p),
+                area=p.reference_area / p.cell_radius**2, rigid=False, prefix="fine_")
+    for k in ("K_s", "L_b", "rep_k", "rep_h"):
+        new.constants[k].value = sh.constants[k].value
+    new.constants["body"].value[:] = sh.constants["body"].value
+    transfer(sh, new)
+    bond_zone_fields(new, fine, 1.0, fine.anchor_stretch)
+    res = new.solve()
+    assert res.iterations <= 4
+    ref = bond_profile(new, fine)["max_force"]
+    assert ref == pytest.approx(adhered(comm, 0.0025)[2]["max_force"], rel=1e-8)

@@ -314,3 +314,94 @@ class Shell:
 def dolfinx_version_ok() -> bool:
     """The block forms use the DOLFINx 0.9 API."""
     return dolfinx.__version__.startswith("0.9")
+
+
+def _cell_table(f: fem.Function) -> list[tuple[float, float, np.ndarray, np.ndarray]]:
+    """Per owned cell: (σ_a, σ_b) of its end points (unwrapped so σ_b > σ_a), the σ of its
+    dofs (unwrapped alike) and their values (n_dofs, bs), gathered on every rank."""
+    V = f.function_space
+    msh = V.mesh
+    x = V.tabulate_dof_coordinates()[:, :2]
+    s_dof = sigma_of(x)
+    bs = V.dofmap.index_map_bs
+    vals = f.x.array.reshape(-1, bs)
+    geo = msh.geometry
+    ncells = msh.topology.index_map(1).size_local
+    rows = []
+    for c in range(ncells):
+        nodes = geo.dofmap[c]
+        sa, sb = sigma_of(geo.x[nodes[:2], :2])
+        if sb <= sa:
+            sb += 2 * math.pi
+        dofs = V.dofmap.cell_dofs(c)
+        sd = s_dof[dofs].copy()
+        sd[sd < sa - 1e-12] += 2 * math.pi
+        rows.append((sa, sb, sd, vals[dofs].copy()))
+    gathered = msh.comm.allgather(rows)
+    return [r for part in gathered for r in part]
+
+
+def _interpolate_cells(table, targets: np.ndarray) -> np.ndarray:
+    """Values at σ = targets by the Lagrange polynomial of the cell that contains each."""
+    starts = np.array([r[0] for r in table])
+    order = np.argsort(starts)
+    starts = starts[order]
+    bs = table[0][3].shape[1]
+    out = np.zeros((len(targets), bs))
+    for i, s in enumerate(targets):
+        k = np.searchsorted(starts, s, side="right") - 1
+        sa, sb, sd, v = table[order[k]]
+        if not (sa - 1e-12 <= s <= sb + 1e-12):
+            s = s + 2 * math.pi
+            sa, sb, sd, v = table[order[-1]]
+        # Lagrange basis through the cell's dof positions
+        w = np.ones(len(sd))
+        for j in range(len(sd)):
+            for m in range(len(sd)):
+                if m != j:
+                    w[j] *= (s - sd[m]) / (sd[j] - sd[m])
+        out[i] = w @ v
+    return out
+
+
+def transfer(source: Shell, target: Shell) -> None:
+    """Put the state of ``source`` onto ``target`` (another S-mesh of the same ring), by
+    evaluating each unknown in σ: the edges move, so the refinement follows them.
+
+    Lagrange interpolation on the source cells (P2: quadratic, DG1: linear per cell), the
+    real-space multipliers copied; the bond and traction fields are the caller's.
+    """
+    for fs, ft in zip(source.w, target.w):
+        V = ft.function_space
+        if V.dofmap.index_map.size_global == 1:  # a real space: a global constant
+            bs = V.dofmap.index_map_bs
+            val = source.comm.bcast(fs.x.array[:bs].copy() if source.comm.rank == 0 else None,
+                                    root=0)
+            ft.x.array[:] = np.tile(val, len(ft.x.array) // bs)
+            continue
+        table = _cell_table(fs)
+        s_t = sigma_of(V.tabulate_dof_coordinates()[:, :2])
+        bs = V.dofmap.index_map_bs
+        # discontinuous targets: evaluate just inside the target cell, not on its ends
+        vals = np.zeros((len(s_t), bs))
+        ncells = V.mesh.topology.index_map(1).size_local + V.mesh.topology.index_map(1).num_ghosts
+        geo = V.mesh.geometry
+        done = np.zeros(len(s_t), dtype=bool)
+        for c in range(ncells):
+            nodes = geo.dofmap[c]
+            sa, sb = sigma_of(geo.x[nodes[:2], :2])
+            if sb <= sa:
+                sb += 2 * math.pi
+            for d in V.dofmap.cell_dofs(c):
+                if done[d]:
+                    continue
+                s = s_t[d]
+                if s < sa - 1e-12:
+                    s += 2 * math.pi
+                # nudge onto the cell's side so that DG values are taken from the right cell
+                s_in = min(max(s, sa + 1e-9 * (sb - sa)), sb - 1e-9 * (sb - sa))
+                s_in = (s_in + math.pi) % (2 * math.pi) - math.pi
+                vals[d] = _interpolate_cells(table, np.array([s_in]))[0]
+                done[d] = True
+        ft.x.array[:] = vals.ravel()[: len(ft.x.array)]
+        ft.x.scatter_forward()
