@@ -296,10 +296,20 @@ class Shell:
         d = {"area": area, "area_error": abs(area - A0) / A0, "perimeter": self.perimeter()}
         fx, fy, mz = self.load_resultant()
         d.update(resultant_x=fx, resultant_y=fy, resultant_moment=mz)
+        _, psi = self.gather("psi")
         if self.comm.rank == 0 and len(xs):
             x, y = xs[:, 1], xs[:, 2]
             d.update(height=float(y.max() - y.min()), width=float(np.ptp(x)),
                      bottom=float(y.min()))
+            # stretch and bending moment at the nodes (periodic central differences)
+            s = xs[:, 0]
+            ds = np.roll(s, -1) - np.roll(s, 1)
+            ds = np.where(ds <= 0, ds + 2 * math.pi, ds)
+            lam = np.hypot(np.roll(x, -1) - np.roll(x, 1), np.roll(y, -1) - np.roll(y, 1)) / ds
+            psi_s = (np.roll(psi[:, 0], -1) - np.roll(psi[:, 0], 1)) / ds
+            M = 1.0 + psi_s - lam  # B (k0 + ψ_S − λ k0) with B = k0 = 1 (eq 4)
+            d.update(stretch_min=float(lam.min()), stretch_max=float(lam.max()),
+                     moment_min=float(M.min()), moment_max=float(M.max()))
         T = self.w[2].x.array
         lo = self.comm.allreduce(T.min() if T.size else math.inf, op=MPI.MIN)
         hi = self.comm.allreduce(T.max() if T.size else -math.inf, op=MPI.MAX)
