@@ -28,7 +28,7 @@ class Scene(BaseModel):
     """The structure of a scene file; the tables beyond ``parameters`` belong to the kind.
 
     ``[parameters]`` (DESIGN.md §3), ``[shape]`` (the cell's shape), ``[mesh]`` (resolution:
-    ``level`` ...), ``[solver]``, ``[time]``, ``[output]``.
+    ``level`` ...), ``[load]`` (prescribed loads), ``[solver]``, ``[time]``, ``[output]``.
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -39,6 +39,7 @@ class Scene(BaseModel):
     parameters: dict[str, float | int | str] = Field(default_factory=dict)
     shape: dict[str, Any] = Field(default_factory=dict)
     mesh: dict[str, Any] = Field(default_factory=dict)
+    load: dict[str, Any] = Field(default_factory=dict)
     solver: dict[str, Any] = Field(default_factory=dict)
     time: dict[str, Any] = Field(default_factory=dict)
     output: dict[str, Any] = Field(default_factory=dict)

@@ -124,7 +124,8 @@ def _roots(kp, km, Nr, Nl):
     """N₋ ≤ N₊, the roots of K+ (N_l − N)(N_r − N) − K− N (cancellation-free)."""
     b = kp * (Nr + Nl) + km
     c = kp * Nr * Nl
-    disc = np.sqrt(np.maximum(b * b - 4.0 * kp * c, 0.0))
+    # disc = sqrt(b² − 4 K+ c), written so that a huge off-rate does not overflow b²
+    disc = b * np.sqrt(np.maximum(1.0 - (4.0 * kp * c / b) / b, 0.0))
     n_minus = 2.0 * c / (b + disc)
     n_plus = np.where(kp > 0, (b + disc) / (2.0 * np.where(kp > 0, kp, 1.0)), np.inf)
     return n_minus, n_plus
@@ -137,11 +138,11 @@ def step_exact(N0, dt, kp, km, Nr, Nl):
     """
     N0 = np.asarray(N0, dtype=float)
     n_m, n_p = _roots(kp, km, Nr, Nl)
-    lam = kp * (n_p - n_m)
+    finite = np.isfinite(n_p)
     # pure decay where K+ = 0: N0 e^{−K− dt}
     with np.errstate(over="ignore", invalid="ignore"):
-        e = np.exp(-np.where(np.isfinite(lam), lam, 0.0) * dt)
-        finite = np.isfinite(n_p)
+        lam = np.where(finite, kp * np.where(finite, n_p - n_m, 0.0), 0.0)
+        e = np.exp(-lam * dt)
         num = (N0 - n_m) * (n_p - n_m) * e
         den = (n_p - N0) + (N0 - n_m) * e
         riccati = n_m + num / np.where(den != 0, den, 1.0)
@@ -156,7 +157,7 @@ def step_backward_euler(N0, dt, kp, km, Nr, Nl):
     a = kp * dt
     b = 1.0 + dt * (kp * (Nr + Nl) + km)
     c = N0 + dt * kp * Nr * Nl
-    disc = np.sqrt(np.maximum(b * b - 4.0 * a * c, 0.0))
+    disc = b * np.sqrt(np.maximum(1.0 - (4.0 * a * c / b) / b, 0.0))
     return 2.0 * c / (b + disc)
 
 

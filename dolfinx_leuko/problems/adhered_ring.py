@@ -37,6 +37,7 @@ class AdhesionSetup:
     fine: float = 0.005
     growth: float = 1.15
     anchor_stretch: float = 1.0  # anchors at x = λ σ (set by solve_adhered_ring)
+    fine_zone: bool = False  # the whole zone at the fine size (a peeling front crosses it)
 
     @classmethod
     def from_parameters(cls, p, zone_length_cm: float, **kw) -> AdhesionSetup:
@@ -53,7 +54,8 @@ class AdhesionSetup:
         """Fine at the two zone edges, growing away; the edges are nodes."""
         e = 0.5 * self.zone_length
         return RingSizes(coarse=self.coarse, fine=self.fine, points=(-e, e),
-                         growth=self.growth, breaks=(-e, e))
+                         growth=self.growth, breaks=(-e, e),
+                         zones=((-e, e),) if self.fine_zone else ())
 
 
 def bond_zone_fields(shell: Shell, setup: AdhesionSetup, fraction: float = 1.0,

@@ -13,6 +13,7 @@ from dolfinx_leuko.scene import Scene, SceneError
 
 RUNNERS: dict[str, str] = {
     "drag": "dolfinx_leuko.scenes.drag",
+    "peel": "dolfinx_leuko.scenes.peel",
 }
 
 

@@ -1,0 +1,187 @@
+"""Bond state on the shell's S-mesh and its update by the kinetics (eqs 7-13).
+
+N_b lives on the DG1 dofs of the shell's ``bond_density`` field: bonds per unit reference
+length and width (Lagrangian: attached to material points, so eq 7 loses its convective
+term), in units of R_c⁻² inside the shell (``density_scale`` converts to cm⁻²). Each dof has
+its ligand anchor on the wall. Between mechanical solves the density is advanced by the exact
+Riccati step of :mod:`dolfinx_leuko.physics.kinetics` with the rates at the current stretch
+(operator splitting; no gap switch inside Newton). New bonds form only where the membrane is
+within reach of the wall (|ξ| below ``reach``); bonds break everywhere.
+
+The trailing edge P_c is where N_b falls to N_bc on the upstream side of the bonded zone;
+its Lagrangian speed is computed two ways: eq 11 (V_p = −(∂N/∂t)/(∂N/∂σ) at P_c) and the
+speed of the N_bc level set between steps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dolfinx import fem
+
+from dolfinx_leuko.physics import kinetics as kin
+from dolfinx_leuko.problems.shell import Shell
+
+
+@dataclass
+class KineticsData:
+    """CGS data of the kinetics: the rate law and the densities (cm⁻²)."""
+
+    law: kin.RateLaw
+    receptors: float
+    ligands: float
+    critical_ratio: float
+    initial: float  # N_b0 (cm⁻²)
+
+    @classmethod
+    def from_parameters(cls, p, law: str = "dembo") -> KineticsData:
+        """From CGS parameters (eqs 8-10)."""
+        nb0 = kin.equilibrium_bond_density(p.on_rate, p.off_rate, p.receptor_density,
+                                           p.ligand_density)
+        return cls(kin.rate_law_of(p, law), p.receptor_density, p.ligand_density,
+                   p.critical_density_ratio, nb0)
+
+
+class BondState:
+    """N_b and anchors on a shell, with the kinetics update.
+
+    Args:
+        shell: the shell (its ``bond_density`` and ``anchor`` fields are the state).
+        data: kinetics data (CGS).
+        length_scale: R_c (cm), to convert stretches to cm and densities to cm⁻².
+        rest_length: L_b / R_c.
+        reach: formation allowed where |ξ| < reach (units of R_c).
+    """
+
+    def __init__(self, shell: Shell, data: KineticsData, length_scale: float,
+                 rest_length: float, reach: float):
+        self.shell = shell
+        self.data = data
+        self.R = length_scale
+        self.L_b = rest_length
+        self.reach = reach
+        self.N = shell.fields["bond_density"]
+        self.anchor = shell.fields["anchor"]
+        V = self.N.function_space
+        self._x_space = self.anchor.function_space
+        self.sigma = shell.sigma(V)
+        self.X = V.tabulate_dof_coordinates()[:, :2]
+        self._u = fem.Function(self._x_space)
+        self.N_c = data.critical_ratio * data.initial * self.R**2  # nondimensional
+
+    # -- state -------------------------------------------------------------------------
+    def positions(self) -> np.ndarray:
+        """Current membrane positions at the bond dofs (units of R_c)."""
+        self._u.interpolate(self.shell.w[0])
+        return self.X + self._u.x.array.reshape(-1, 2)
+
+    def stretch(self) -> tuple[np.ndarray, np.ndarray]:
+        """(ξ, x − a): bond stretch (units of R_c) and bond vector at every bond dof."""
+        d = self.positions() - self.anchor.x.array.reshape(-1, 2)
+        return np.linalg.norm(d, axis=1) - self.L_b, d
+
+    def rates(self, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """K+ (units R_c²/s, zero where out of reach) and K− (1/s) at stretch ξ (R_c)."""
+        xi_cm = xi * self.R
+        kp = self.data.law.on_rate(xi_cm) / self.R**2
+        kp = np.where(np.abs(xi) < self.reach, kp, 0.0)
+        return kp, self.data.law.off_rate(xi_cm)
+
+    def densities(self) -> tuple[float, float]:
+        """N_r, N_l in units of R_c⁻²."""
+        return self.data.receptors * self.R**2, self.data.ligands * self.R**2
+
+    def advance(self, dt: float) -> np.ndarray:
+        """N_b after a step dt (s) at the current stretch (exact Riccati step); returns dN/dt
+        at the start of the step (for eq 11)."""
+        xi, _ = self.stretch()
+        kp, km = self.rates(xi)
+        Nr, Nl = self.densities()
+        N = self.N.x.array
+        dNdt = kin.rate(N, kp, km, Nr, Nl)
+        self.N.x.array[:] = kin.step_exact(N, dt, kp, km, Nr, Nl)
+        self.N.x.scatter_forward()
+        return dNdt
+
+    def max_step(self, dt: float, max_change: float) -> float:
+        """dt limited so that N_b changes by at most ``max_change`` N_b0 over the step, and
+        stays resolved near N_bc (relative change limited where N_b is small)."""
+        xi, _ = self.stretch()
+        kp, km = self.rates(xi)
+        Nr, Nl = self.densities()
+        N = self.N.x.array
+        r = np.abs(kin.rate(N, kp, km, Nr, Nl))
+        scale = self.data.initial * self.R**2
+        lim = max_change * np.maximum(N, 10 * self.N_c) / np.maximum(r, 1e-300)
+        lim = np.minimum(lim, max_change * scale / np.maximum(r, 1e-300))
+        local = float(lim.min()) if lim.size else dt
+        return min(dt, self.shell.comm.allreduce(local, op=_min()))
+
+    # -- the edge ------------------------------------------------------------------------
+    def profile(self) -> tuple[np.ndarray, np.ndarray]:
+        """(σ, N_b) of all bond dofs (duplicates at cell ends averaged), sorted, every rank."""
+        comm = self.shell.comm
+        n = self.N.function_space.dofmap.index_map.size_local
+        parts = comm.allgather((self.sigma[:n], self.N.x.array[:n]))
+        s = np.concatenate([a for a, _ in parts])
+        v = np.concatenate([b for _, b in parts])
+        key = np.round(s, 12)
+        uniq, inv = np.unique(key, return_inverse=True)
+        vals = np.bincount(inv, weights=v) / np.bincount(inv)
+        return uniq, vals
+
+    def trailing_edge(self, zone: tuple[float, float]) -> float | None:
+        """P_c: σ where N_b rises through N_bc, searching inward from the zone's trailing
+        (lower-σ) end; None when the whole zone is below N_bc (detached)."""
+        s, N = self.profile()
+        inside = (s >= zone[0] - 1e-12) & (s <= zone[1] + 1e-12)
+        s, N = s[inside], N[inside]
+        if not len(s) or N.max() < self.N_c:
+            return None
+        if N[0] >= self.N_c:
+            return float(s[0])
+        k = int(np.argmax(N >= self.N_c))
+        # interpolate log N between the bracketing points (N varies exponentially)
+        a, b = np.log(max(N[k - 1], 1e-300)), np.log(N[k])
+        t = (np.log(self.N_c) - a) / (b - a) if b != a else 0.0
+        return float(s[k - 1] + t * (s[k] - s[k - 1]))
+
+    def edge_speed_eq11(self, zone, dNdt_profile) -> float | None:
+        """V_p (Lagrangian, σ per s) from eq 11 at P_c: −(∂N/∂t)/(∂N/∂σ).
+
+        N varies exponentially across the front, so both derivatives are taken of ln N:
+        V_p = −(∂ ln N/∂t)/(∂ ln N/∂σ), interpolated linearly in σ between the dofs that
+        bracket P_c.
+        """
+        pc = self.trailing_edge(zone)
+        if pc is None:
+            return None
+        s, N = self.profile()
+        sd, r = dNdt_profile
+        k = int(np.searchsorted(s, pc))
+        k = min(max(k, 1), len(s) - 1)
+        lnN = np.log(np.maximum(N, 1e-300))
+        g = (lnN[k] - lnN[k - 1]) / (s[k] - s[k - 1])
+        rl = np.interp(s, sd, r) / np.maximum(N, 1e-300)  # ∂ ln N/∂t at the dofs
+        t = (pc - s[k - 1]) / (s[k] - s[k - 1])
+        rate = (1 - t) * rl[k - 1] + t * rl[k]
+        return float(-rate / g) if g != 0 else None
+
+    def rate_profile(self, dNdt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(σ, dN/dt) sorted like :meth:`profile`."""
+        comm = self.shell.comm
+        n = self.N.function_space.dofmap.index_map.size_local
+        parts = comm.allgather((self.sigma[:n], dNdt[:n]))
+        s = np.concatenate([a for a, _ in parts])
+        v = np.concatenate([b for _, b in parts])
+        key = np.round(s, 12)
+        uniq, inv = np.unique(key, return_inverse=True)
+        return uniq, np.bincount(inv, weights=v) / np.bincount(inv)
+
+
+def _min():
+    from mpi4py import MPI
+
+    return MPI.MIN

@@ -1,0 +1,253 @@
+"""The ``peel`` scene: no flow; the adhered ring pulled off the wall, bonds evolving in time.
+
+The ring of Table 1 is held by bonds at N_b0 (eq 10) on a material zone of length
+``shape.contact_length`` (default ``parameters.initial_contact_length``) and pulled by a
+uniform upward load of resultant ``load.pull`` (force per unit width, dyn/cm). Time
+stepping is operator splitting: the shell in elastic equilibrium with the current bonds,
+then the bond density advanced by the kinetics (exact Riccati step at the current stretch,
+eqs 7-9), the step limited by the change of N_b. The trailing edge P_c (where N_b = N_bc on
+the upstream side) and its speed V_p (eq 11 and the level-set speed) are recorded until the
+fronts meet (detachment) or ``time.end``.
+
+Scene tables: ``[shape] contact_length``; ``[load] pull`` (dyn/cm, default 2e-3);
+``[mesh] edge`` (element size in the zone, default 20 nm), ``[time] end`` (s, default 30),
+``max_change`` (fraction of N_b0 per step, default 0.02), ``max_step`` (s, default 0.05).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict
+
+import numpy as np
+
+from dolfinx_leuko.bonds import BondState, KineticsData
+from dolfinx_leuko.io.tables import provenance, write_csv, write_json, write_resolved
+from dolfinx_leuko.params import ParameterError, quantity
+from dolfinx_leuko.physics import kinetics as kin
+from dolfinx_leuko.problems.adhered_ring import AdhesionSetup, solve_adhered_ring
+from dolfinx_leuko.problems.shell import ShellMaterial
+from dolfinx_leuko.scene import Scene, SceneError
+from dolfinx_leuko.solvers import SolverError
+
+
+class PeelTables(BaseModel):
+    """The ``[shape]``, ``[load]``, ``[mesh]``, ``[time]`` entries of a peel scene."""
+
+    model_config = ConfigDict(extra="forbid")
+    contact_length: float | str | None = None
+    pull: float | str = 2e-3
+    edge: float | str = "20 nm"
+    end: float | str = 30.0
+    max_change: float = 0.02
+    max_step: float | str = 0.05
+    rate_law: str = "dembo"
+
+
+@dataclass
+class PeelHistory:
+    """What the peel scene records at every step (times in s, σ in units of R_c)."""
+
+    t: list = field(default_factory=list)
+    edge: list = field(default_factory=list)
+    speed_eq11: list = field(default_factory=list)
+    bonds_total: list = field(default_factory=list)
+    max_bond_force: list = field(default_factory=list)
+    newton: list = field(default_factory=list)
+    profiles: list = field(default_factory=list)
+    first_rupture: float | None = None
+    detachment: float | None = None
+    steps: int = 0
+
+    def level_set_speed(self) -> np.ndarray:
+        """dP_c/dt from the recorded edge positions (central differences)."""
+        t = np.array(self.t, dtype=float)
+        e = np.array([np.nan if v is None else v for v in self.edge], dtype=float)
+        return np.gradient(e, t) if len(t) > 2 else np.full_like(t, np.nan)
+
+
+def simulate(comm, p, zone_length: float, pull: float, edge: float, t_end: float,
+             max_change: float = 0.02, max_step: float = 0.05, law: str = "dembo",
+             keep_profiles: int = 6, progress=None) -> PeelHistory:
+    """Run the peel problem; lengths in cm, pull in dyn/cm (per unit width), times in s."""
+    R, B = p.cell_radius, p.bending_stiffness
+    setup = AdhesionSetup.from_parameters(p, zone_length, fine=edge / R, fine_zone=True,
+                                          body_load=(0.0, pull / (2 * math.pi * R) * R**3 / B))
+    material = ShellMaterial.from_parameters(p)
+    shell = solve_adhered_ring(comm, material, p.reference_area / R**2, setup,
+                               context="peel: initial equilibrium")
+    data = KineticsData.from_parameters(p, law)
+    bonds = BondState(shell, data, R, setup.bond_length, reach=setup.bond_length)
+    zone = (-0.5 * setup.zone_length, 0.5 * setup.zone_length)
+    h = PeelHistory()
+    t, dt = 0.0, min(max_step, 1e-3)
+
+    def record(with_speed=True):
+        xi, _ = bonds.stretch()
+        # ∂N/∂t of eq 7 in the state just reached (N and the stretch after the solve)
+        kp, km = bonds.rates(xi)
+        dNdt = kin.rate(bonds.N.x.array, kp, km, *bonds.densities()) if with_speed else None
+        e = bonds.trailing_edge(zone)
+        h.t.append(t)
+        h.edge.append(e)
+        h.speed_eq11.append(None if dNdt is None else bonds.edge_speed_eq11(
+            zone, bonds.rate_profile(dNdt)))
+        s, N = bonds.profile()
+        h.bonds_total.append(float(np.trapezoid(N[(s >= zone[0]) & (s <= zone[1])],
+                                                s[(s >= zone[0]) & (s <= zone[1])])))
+        f = setup.bond_stiffness * np.abs(xi) * (bonds.N.x.array > bonds.N_c)
+        h.max_bond_force.append(shell.comm.allreduce(float(f.max(initial=0.0)),
+                                                     op=_max()))
+        return s, N
+
+    s0, N0 = record(with_speed=False)
+    edge_value = lambda s, N: float(np.interp(zone[0], s, N))  # noqa: E731
+    N_edge_prev = edge_value(s0, N0)
+    profile_times = set(np.linspace(0, t_end, keep_profiles).round(6))
+    h.profiles.append((0.0, s0, N0, shell.shape()))
+    while t < t_end:
+        dt = min(max_step, t_end - t, bonds.max_step(1.5 * dt, max_change))
+        snap_n = bonds.N.x.array.copy()
+        snap = shell.snapshot()
+        bonds.advance(dt)
+        try:
+            res = shell.solve(context=f"peel t = {t + dt:.4g} s", max_it=40)
+        except SolverError:
+            bonds.N.x.array[:] = snap_n
+            shell.restore(snap)
+            dt *= 0.25
+            if dt < 1e-7:
+                h.detachment = t  # no equilibrium with the bonds left: the ring comes off
+                break
+            continue
+        t += dt
+        h.steps += 1
+        h.newton.append(res.iterations)
+        s, N = record()
+        Ne = edge_value(s, N)
+        if h.first_rupture is None and Ne <= bonds.N_c < N_edge_prev:
+            # log-linear interpolation in time of N at the zone end
+            a, b = math.log(N_edge_prev), math.log(max(Ne, 1e-300))
+            h.first_rupture = t - dt + dt * (math.log(bonds.N_c) - a) / (b - a)
+        N_edge_prev = Ne
+        if any(abs(t - pt) < 0.5 * dt for pt in profile_times) or h.edge[-1] is None:
+            h.profiles.append((t, s, N, shell.shape()))
+        if progress is not None:
+            progress(t, dt, h.edge[-1])
+        e = h.edge[-1]
+        if e is None or e >= 0.0:  # the two fronts meet at the centre: detached
+            prev = h.edge[-2] if len(h.edge) > 1 else None
+            if e is not None and prev is not None and prev < 0.0:
+                h.detachment = t - dt + dt * (0.0 - prev) / (e - prev)
+            else:
+                h.detachment = t
+            break
+    shell.destroy()
+    return h
+
+
+def _max():
+    from mpi4py import MPI
+
+    return MPI.MAX
+
+
+def run(scene: Scene, out: Path, comm) -> dict:
+    """Run a peel scene and write N_b(S, t), Y(X, t), P_c(t), V_p(t) and the summary."""
+    t0 = time.perf_counter()
+    try:
+        tables = PeelTables.model_validate({**scene.shape, **scene.load, **scene.mesh,
+                                            **scene.time, **scene.solver})
+    except Exception as e:
+        raise SceneError(f"{scene.source}: {e}") from None
+    p = scene.physical()
+    try:
+        lc = (tables.contact_length if tables.contact_length is not None
+              else p.initial_contact_length)
+        lc = quantity("shape.contact_length", lc, "cm", 1e-5, 1.9 * p.cell_radius)
+        pull = quantity("load.pull", tables.pull, "dyn/cm", 0.0, 1.0)
+        edge = quantity("mesh.edge", tables.edge, "cm", 1e-7, 1e-5)
+        t_end = quantity("time.end", tables.end, "s", 1e-6, 1e4)
+        max_step = quantity("time.max_step", tables.max_step, "s", 1e-8, 1e3)
+    except ParameterError as e:
+        raise SceneError(str(e)) from None
+    if comm.rank == 0:
+        print(f"leuko: peel scene '{scene.name}': contact {lc * 1e4:g} um, pull {pull:g} "
+              f"dyn/cm, zone element {edge * 1e7:g} nm, to {t_end:g} s", flush=True)
+    h = simulate(comm, p, lc, pull, edge, t_end, tables.max_change, max_step, tables.rate_law)
+    R_um = p.cell_radius * 1e4
+    vls = h.level_set_speed()
+    summary = {
+        "scene": scene.name, "kind": "peel",
+        "first_rupture_time_s": h.first_rupture, "detachment_time_s": h.detachment,
+        "steps": h.steps, "initial_bond_density_cm2": KineticsData.from_parameters(p).initial,
+        "contact_length_um": lc * 1e4, "pull_dyn_cm": pull,
+        "wall_time_s": time.perf_counter() - t0, "parameters": p.values,
+        "provenance": provenance(),
+    }
+    edge_um = [np.nan if e is None else e * R_um for e in h.edge]
+    write_csv(out / "edge.csv", {"t_s": h.t, "trailing_edge_um": edge_um,
+                                 "speed_eq11_um_s": [np.nan if v is None else v * R_um
+                                                     for v in h.speed_eq11],
+                                 "speed_level_set_um_s": vls * R_um,
+                                 "bonds_per_width": h.bonds_total,
+                                 "max_bond_force_dyn": np.array(h.max_bond_force)
+                                 * p.bending_stiffness / p.cell_radius}, comm,
+              header="trailing edge P_c (reference arc length from the ring's bottom) and "
+                     "its speed two ways")
+    for k, (tk, s, N, xs) in enumerate(h.profiles):
+        write_csv(out / f"profile_{k:02d}.csv",
+                  {"sigma_um": s * R_um, "bond_density_cm2": N / p.cell_radius**2}, comm,
+                  header=f"N_b(S) at t = {tk:.6g} s")
+        if comm.rank == 0:
+            write_csv(out / f"shape_{k:02d}.csv", {"sigma_um": xs[:, 0] * R_um,
+                                                   "x_um": xs[:, 1] * R_um,
+                                                   "y_um": xs[:, 2] * R_um}, comm)
+    write_json(out / "summary.json", summary, comm)
+    write_resolved(out, scene, {"peel": tables.model_dump()}, comm)
+    if comm.rank == 0:
+        _plot(out, h, p)
+        print(f"leuko: first rupture at {h.first_rupture} s, detachment at {h.detachment} s "
+              f"after {h.steps} steps -> {out}", flush=True)
+    return summary
+
+
+def _plot(out: Path, h: PeelHistory, p) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    R_um = p.cell_radius * 1e4
+    nb0 = KineticsData.from_parameters(p).initial
+    nbc = p.critical_density_ratio * nb0
+    fig, ax = plt.subplots(1, 3, figsize=(14, 4))
+    half = 0.0
+    for tk, s, N, xs in h.profiles:
+        bonded = s[N > nbc]
+        half = max(half, float(np.abs(bonded).max()) if len(bonded) else 0.0)
+        ax[0].semilogy(s * R_um, np.maximum(N / p.cell_radius**2, 0.1 * nbc), label=f"{tk:.3g} s")
+        xs = np.vstack([xs, xs[:1]])
+        ax[1].plot(xs[:, 1] * R_um, xs[:, 2] * R_um, lw=0.8)
+    ax[0].axhline(nbc, color="0.5", ls=":", lw=0.8)
+    ax[0].set_xlim(-1.2 * half * R_um, 1.2 * half * R_um)
+    ax[0].set_ylim(0.1 * nbc, 3 * nb0)
+    ax[0].set_xlabel("S (µm)")
+    ax[0].set_ylabel("N_b (cm⁻²)")
+    ax[0].legend(fontsize=7)
+    ax[1].set_aspect("equal")
+    ax[1].set_xlabel("x (µm)")
+    ax[1].set_ylabel("y (µm)")
+    e = [np.nan if v is None else v * R_um for v in h.edge]
+    ax[2].plot(h.t, e)
+    ax[2].set_xlabel("t (s)")
+    ax[2].set_ylabel("P_c (µm)")
+    for a in ax:
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "peel.png", dpi=110)
+    plt.close(fig)
