@@ -228,7 +228,7 @@ def _plot(out: Path, h: PeelHistory, p) -> None:
     fig, ax = plt.subplots(1, 3, figsize=(14, 4))
     half = 0.0
     for tk, s, N, xs in h.profiles:
-        bonded = s[N > nbc]
+        bonded = s[N / p.cell_radius**2 > nbc]
         half = max(half, float(np.abs(bonded).max()) if len(bonded) else 0.0)
         ax[0].semilogy(s * R_um, np.maximum(N / p.cell_radius**2, 0.1 * nbc), label=f"{tk:.3g} s")
         xs = np.vstack([xs, xs[:1]])
