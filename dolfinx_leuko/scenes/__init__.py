@@ -14,6 +14,7 @@ from dolfinx_leuko.scene import Scene, SceneError
 RUNNERS: dict[str, str] = {
     "drag": "dolfinx_leuko.scenes.drag",
     "peel": "dolfinx_leuko.scenes.peel",
+    "equilibrium": "dolfinx_leuko.scenes.equilibrium",
 }
 
 

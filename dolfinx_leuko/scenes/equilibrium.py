@@ -1,0 +1,232 @@
+"""The ``equilibrium`` scene: the t0 state (DESIGN.md §2.6) — the ring adhered by bonds at
+N_b0 over the initial contact length L_c0, in elastic equilibrium under the exterior flow.
+
+Shell ↔ exterior flow are iterated to a fixed point on the shape: the flow around the current
+shape gives the fluid traction (:mod:`dolfinx_leuko.coupling`), the shell with the bonds
+finds its equilibrium under it, and so on until the shape moves by less than ``tol``. The
+traction is ramped in over the first iterations and under-relaxed.
+
+Scene tables: ``[shape] contact_length`` (default ``parameters.initial_contact_length``);
+``[mesh] level`` (exterior flow), ``edge`` (shell elements at the contact edges, default
+20 nm), ``h_cut`` (default 0.1 µm: above the bond length, so the bonded contact is not
+wetted); ``[solver] tol`` (shape change, units of R_c, default 1e-7), ``relax`` (0.7).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict
+
+import numpy as np
+
+from dolfinx_leuko.coupling import fluid_traction_on_shell, shell_outline
+from dolfinx_leuko.geometry.channel import ChannelSizes
+from dolfinx_leuko.io.tables import provenance, write_csv, write_json, write_resolved
+from dolfinx_leuko.params import ParameterError, quantity
+from dolfinx_leuko.physics.kinetics import equilibrium_bond_density
+from dolfinx_leuko.problems.adhered_ring import AdhesionSetup, bond_profile, solve_adhered_ring
+from dolfinx_leuko.problems.exterior_flow import ExteriorFlow
+from dolfinx_leuko.problems.shell import ShellMaterial
+from dolfinx_leuko.scene import Scene, SceneError
+from dolfinx_leuko.solvers import SolverError
+
+
+class EquilibriumTables(BaseModel):
+    """The ``[shape]``, ``[mesh]``, ``[solver]`` entries of an equilibrium scene."""
+
+    model_config = ConfigDict(extra="forbid")
+    contact_length: float | str | None = None
+    level: int = 1
+    edge: float | str = "20 nm"
+    h_cut: float | str = "0.1 um"
+    tol: float = 1e-7
+    relax: float = 0.7
+    max_iterations: int = 60
+
+
+def solve_equilibrium(comm, p, contact_length: float, level: int = 1, edge: float = 2e-6,
+                      h_cut: float = 1e-5, tol: float = 1e-7, relax: float = 0.7,
+                      max_iterations: int = 60, log=None) -> dict:
+    """The t0 equilibrium (lengths in cm); returns the state and the diagnostics."""
+    R, B = p.cell_radius, p.bending_stiffness
+    A0 = p.reference_area / R**2
+    lam0 = math.sqrt(A0 / math.pi)
+    # the bonded material zone, whose current length is L_c0 on the pre-compressed circle
+    setup = AdhesionSetup.from_parameters(p, contact_length / lam0, fine=edge / R,
+                                          body_load=(0.0, 0.0))
+    material = ShellMaterial.from_parameters(p)
+    shell = solve_adhered_ring(comm, material, A0, setup, context="equilibrium: bonds")
+    hc = h_cut / R
+    flow = ExteriorFlow(comm, p, sizes=ChannelSizes(wedge=max(hc, 0.0025)).refined(2.0**level),
+                        h_cut=hc)
+    stress_ratio = p.wall_shear_stress * R**3 / B
+    history = []
+    x_prev = shell.comm.bcast(shell.shape(), root=0)[:, 1:]
+
+    def flow_on(shape_iteration):
+        outline, nodes = shell_outline(shell, hc)
+        r = flow.solve(outline, context=f"equilibrium iteration {shape_iteration}",
+                       tables=False)
+        return r, nodes
+
+    # 1. the drag on the initial shape, ramped in by continuation: the bonds resist it by
+    #    tilting, a geometric stiffness that is nil at zero load (no damping helps there)
+    res, nodes = flow_on(1)
+    fluid = fluid_traction_on_shell(flow, shell, nodes, hc, stress_ratio)
+    full = [shell.fields[n].x.array.copy() for n in ("traction_n", "traction_t")]
+    done, scale = 0.0, 1e-4
+    while done < 1.0:
+        target = min(1.0, scale)
+        snap = shell.snapshot()
+        for n, a in zip(("traction_n", "traction_t"), full):
+            shell.fields[n].x.array[:] = target * a
+        try:
+            shell.solve(context=f"equilibrium: drag ramp {target:.3g}", max_it=30)
+            done = target
+            scale = min(1.0, 3.0 * target)
+        except SolverError:
+            shell.restore(snap)
+            scale = math.sqrt(max(done, 1e-8) * target)
+            if scale - done < 1e-9:
+                raise
+    # 2. fixed point on the shape: flow around the current shape, shell under it
+    old = full
+    for k in range(max_iterations):
+        x = shell.comm.bcast(shell.shape(), root=0)[:, 1:]
+        dx = float(np.abs(x - x_prev).max())
+        x_prev = x
+        history.append({"iteration": k + 1, "shape_change": dx, "drag_volume_method": res.fx,
+                        "newton": shell.last.iterations})
+        if log is not None:
+            log(history[-1])
+        if k > 0 and dx < tol:
+            break
+        res, nodes = flow_on(k + 2)
+        fluid = fluid_traction_on_shell(flow, shell, nodes, hc, stress_ratio)
+        new = [shell.fields[n].x.array.copy() for n in ("traction_n", "traction_t")]
+        for n, a, b in zip(("traction_n", "traction_t"), new, old):
+            shell.fields[n].x.array[:] = relax * a + (1.0 - relax) * b
+        old = [shell.fields[n].x.array.copy() for n in ("traction_n", "traction_t")]
+        shell.solve(context=f"equilibrium iteration {k + 1}", max_it=30)
+    else:
+        raise SolverError(f"shell-flow iteration did not converge in {max_iterations} "
+                          f"iterations (last shape change {dx:.3g} R_c)",
+                          context="equilibrium")
+    bp = bond_profile(shell, setup)
+    d = shell.diagnostics()
+    fx_b, fy_b = shell.bond_resultant()
+    # tractions applied to the shell (units B/R³ × R): their resultant against the bonds'
+    applied = _applied_fluid_resultant(shell)
+    return {"shell": shell, "setup": setup, "flow": flow, "flow_result": res,
+            "bonds": bp, "diagnostics": d, "history": history, "fluid": fluid,
+            "bond_resultant": (fx_b, fy_b), "applied_fluid": applied,
+            "stress_ratio": stress_ratio}
+
+
+def _applied_fluid_resultant(shell):
+    """Resultant of the fluid traction fields as the shell carries them (units B/R²)."""
+    import ufl
+    from dolfinx import fem
+
+    from dolfinx_leuko.physics import shell as phys
+
+    kin = phys.Kinematics(shell.ring.mesh, shell.w[0], shell.w[1])
+    f = phys.surface_traction(kin, shell.fields["traction_n"], shell.fields["traction_t"])
+    dS = ufl.Measure("dx", domain=shell.ring.mesh, metadata={"quadrature_degree": 6})
+    return tuple(shell.comm.allreduce(fem.assemble_scalar(fem.form(f[i] * dS)))
+                 for i in range(2))
+
+
+def summarize(p, out: dict) -> dict:
+    """The summary entries (CGS) of an equilibrium state."""
+    R, B, w = p.cell_radius, p.bending_stiffness, p.ring_width
+    shell, bp, d, res = out["shell"], out["bonds"], out["diagnostics"], out["flow_result"]
+    xs = shell.comm.bcast(shell.shape(), root=0)
+    setup = out["setup"]
+    zone = 0.5 * setup.zone_length
+    inz = np.abs(xs[:, 0]) <= zone + 1e-12
+    Lc = float(np.ptp(xs[inz, 1]))
+    delta = bp["tension_zone_trailing"]
+    xi = bp["stretch"]
+    force = np.maximum(setup.bond_stiffness * xi, 0.0)
+    tilt = float(np.sum(force * bp["tilt_deg"]) / max(np.sum(force), 1e-300))
+    fx_b, fy_b = out["bond_resultant"]
+    ax, ay = out["applied_fluid"]
+    tau = p.wall_shear_stress
+    unit_force = B / R**2 * w  # shell force units × width → dyn
+    drag = res.fx * tau * R * w
+    applied = ax * unit_force
+    return {
+        "shape_height_um": d["height"] * R * 1e4, "shape_width_um": d["width"] * R * 1e4,
+        "shape_ratio": d["height"] / d["width"], "contact_length_um": Lc * R * 1e4,
+        "tension_zone_um": delta * R * 1e4, "tension_zone_ratio": delta / Lc if Lc else None,
+        "bond_tilt_deg": tilt,
+        "drag_force_dyn": drag, "torque_dyn_cm": res.tz * tau * R**2 * w,
+        "applied_fluid_force_dyn": applied,
+        "bond_force_dyn": [fx_b * unit_force, fy_b * unit_force],
+        "max_bond_force_dyn": bp["max_force"] * B / R,
+        "force_balance_residual": math.hypot(d["resultant_x"], d["resultant_y"])
+        / max(math.hypot(ax, ay), 1e-300),
+        "traction_transfer_error": abs(applied - drag) / abs(drag),
+        "area_error": d["area_error"],
+        "initial_bond_density_cm2": equilibrium_bond_density(
+            p.on_rate, p.off_rate, p.receptor_density, p.ligand_density),
+        "iterations": len(out["history"]),
+    }
+
+
+def run(scene: Scene, out_dir: Path, comm) -> dict:
+    """Run an equilibrium scene: summary, shape, bond and traction tables, plot."""
+    t0 = time.perf_counter()
+    try:
+        tab = EquilibriumTables.model_validate({**scene.shape, **scene.mesh, **scene.solver})
+    except Exception as e:
+        raise SceneError(f"{scene.source}: {e}") from None
+    p = scene.physical()
+    try:
+        lc = tab.contact_length if tab.contact_length is not None else p.initial_contact_length
+        lc = quantity("shape.contact_length", lc, "cm", 2e-5, 1.8 * p.cell_radius)
+        edge = quantity("mesh.edge", tab.edge, "cm", 1e-7, 1e-5)
+        h_cut = quantity("mesh.h_cut", tab.h_cut, "cm", 2 * p.bond_length, 0.1 * p.cell_radius)
+    except ParameterError as e:
+        raise SceneError(str(e)) from None
+
+    def log(h):
+        if comm.rank == 0:
+            print(f"leuko: iteration {h['iteration']:2d}: shape change {h['shape_change']:.2e} "
+                  f"R_c, F_s/(tau_w R_c) = {h['drag_volume_method']:.6f}, Newton "
+                  f"{h['newton']}", flush=True)
+
+    if comm.rank == 0:
+        print(f"leuko: equilibrium scene '{scene.name}': tau_w = {p.wall_shear_stress:g} "
+              f"dyn/cm^2, L_c0 = {lc * 1e4:g} um", flush=True)
+    state = solve_equilibrium(comm, p, lc, tab.level, edge, h_cut, tab.tol, tab.relax,
+                              tab.max_iterations, log)
+    summary = {"scene": scene.name, "kind": "equilibrium", **summarize(p, state),
+               "wall_time_s": time.perf_counter() - t0, "parameters": p.values,
+               "provenance": provenance(),
+               "paper": {"tension_zone_ratio": "0.02-0.04", "bond_tilt_deg": "45.5-65"}}
+    R_um = p.cell_radius * 1e4
+    shell = state["shell"]
+    xs = shell.comm.bcast(shell.shape(), root=0)
+    write_csv(out_dir / "shape.csv", {"sigma_um": xs[:, 0] * R_um, "x_um": xs[:, 1] * R_um,
+                                      "y_um": xs[:, 2] * R_um}, comm)
+    bp = state["bonds"]
+    write_csv(out_dir / "bonds.csv", {"sigma_um": bp["sigma"] * R_um,
+                                      "stretch_nm": bp["stretch"] * R_um * 1e3,
+                                      "force_dyn": bp["force"] * p.bending_stiffness
+                                      / p.cell_radius, "tilt_deg": bp["tilt_deg"]}, comm)
+    write_json(out_dir / "summary.json", summary, comm)
+    write_resolved(out_dir, scene, {"equilibrium": tab.model_dump()}, comm)
+    if comm.rank == 0:
+        print(f"leuko: H_c/W_c = {summary['shape_ratio']:.3f}, L_c = "
+              f"{summary['contact_length_um']:.3f} um, delta/L_c = "
+              f"{summary['tension_zone_ratio']:.4f}, tilt = {summary['bond_tilt_deg']:.1f} deg, "
+              f"F_s = {summary['drag_force_dyn']:.4e} dyn, balance "
+              f"{summary['force_balance_residual']:.1e} -> {out_dir}", flush=True)
+    shell.destroy()
+    state["flow"].flow.destroy()
+    return summary
