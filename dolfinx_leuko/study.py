@@ -32,7 +32,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from dolfinx_leuko.scene import SceneError, apply_overrides, load_scene_data
 
 PLOTTED = ("drag_force_dyn", "torque_dyn_cm", "peak_cell_shear_ratio",
-           "pressure_drop_cell_dyn_cm2", "peeling_time_s", "contact_length_tp_um")
+           "pressure_drop_cell_dyn_cm2", "shape_ratio", "tension_zone_ratio", "bond_tilt_deg",
+           "first_rupture_time_s", "peeling_time_s", "contact_length_tp_um")
 
 
 class StudyFile(BaseModel):

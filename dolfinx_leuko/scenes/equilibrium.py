@@ -222,6 +222,7 @@ def run(scene: Scene, out_dir: Path, comm) -> dict:
     write_json(out_dir / "summary.json", summary, comm)
     write_resolved(out_dir, scene, {"equilibrium": tab.model_dump()}, comm)
     if comm.rank == 0:
+        _plot(out_dir / "equilibrium.png", xs, bp, p, summary)
         print(f"leuko: H_c/W_c = {summary['shape_ratio']:.3f}, L_c = "
               f"{summary['contact_length_um']:.3f} um, delta/L_c = "
               f"{summary['tension_zone_ratio']:.4f}, tilt = {summary['bond_tilt_deg']:.1f} deg, "
@@ -230,3 +231,32 @@ def run(scene: Scene, out_dir: Path, comm) -> dict:
     shell.destroy()
     state["flow"].flow.destroy()
     return summary
+
+
+def _plot(path: Path, xs, bp, p, summary) -> None:
+    """The t0 shape (like Fig 4b) and the bond force near the trailing edge."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    R_um = p.cell_radius * 1e4
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    xc = np.vstack([xs, xs[:1]])
+    ax[0].plot(xc[:, 1] * R_um, xc[:, 2] * R_um, "C3")
+    ax[0].axhline(0, color="0.5")
+    ax[0].set_aspect("equal")
+    ax[0].set_xlabel("x (µm)  (flow →)")
+    ax[0].set_ylabel("y (µm)")
+    ax[0].set_title(f"τ_w = {p.wall_shear_stress:g} dyn/cm², H_c/W_c = "
+                    f"{summary['shape_ratio']:.3f}")
+    s0 = bp["sigma"][0]
+    ax[1].plot((bp["sigma"] - s0) * R_um * 1e3, bp["force"] * p.bending_stiffness
+               / p.cell_radius * 1e7)
+    ax[1].set_xlim(0, 500)
+    ax[1].set_xlabel("distance from the trailing edge (nm)")
+    ax[1].set_ylabel("bond force (pN)")
+    ax[1].grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -1,0 +1,45 @@
+"""The t0 equilibrium: the adhered ring under the exterior flow (shell <-> flow fixed point)."""
+
+from mpi4py import MPI
+
+import pytest
+
+from dolfinx_leuko.params import make_parameters
+from dolfinx_leuko.scenes.equilibrium import solve_equilibrium, summarize
+
+
+def equilibrium(comm, tau):
+    p = make_parameters({"wall_shear_stress": tau})
+    state = solve_equilibrium(comm, p, 2e-4, level=0, edge=2e-6, h_cut=1e-5, tol=1e-7)
+    out = summarize(p, state)
+    state["shell"].destroy()
+    state["flow"].flow.destroy()
+    return out
+
+
+def test_equilibrium_under_flow():
+    lo, hi = equilibrium(MPI.COMM_WORLD, 3.0), equilibrium(MPI.COMM_WORLD, 9.0)
+    for s in (lo, hi):
+        # the shell carries the fluid traction it is given: bonds + wall balance it
+        assert s["force_balance_residual"] < 1e-8
+        assert s["bond_force_dyn"][0] == pytest.approx(-s["applied_fluid_force_dyn"],
+                                                       rel=1e-8)
+        # the traction handed to the shell integrates to the flow's own drag within 2 %
+        assert s["traction_transfer_error"] < 0.02
+        assert s["area_error"] < 1e-12
+        assert 0.0 < s["tension_zone_ratio"] < 0.5 and 0.0 < s["bond_tilt_deg"] < 90.0
+    # more deformed and pulled harder at higher shear (Figs 4b, 6c, 9a): flatter shape,
+    # F_s/tau_w smaller, wider peeling zone
+    assert hi["shape_ratio"] < lo["shape_ratio"]
+    assert hi["drag_force_dyn"] / 9.0 < lo["drag_force_dyn"] / 3.0
+    assert hi["tension_zone_ratio"] > lo["tension_zone_ratio"]
+
+
+@pytest.mark.parallel
+def test_equilibrium_serial_equals_parallel():
+    if MPI.COMM_WORLD.size == 1:
+        pytest.skip("needs 2 ranks")
+    a = equilibrium(MPI.COMM_WORLD, 6.0)
+    b = equilibrium(MPI.COMM_SELF, 6.0)
+    assert a["drag_force_dyn"] == pytest.approx(b["drag_force_dyn"], rel=1e-6)
+    assert a["shape_ratio"] == pytest.approx(b["shape_ratio"], rel=1e-6)
