@@ -101,6 +101,16 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
     return data
 
 
+def read_toml(path: Path, what: str = "scene") -> dict[str, Any]:
+    """A TOML file as a dictionary; SceneError naming the file if missing or malformed."""
+    try:
+        return tomllib.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise SceneError(f"{what} file not found: {path}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise SceneError(f"{path}: not valid TOML: {e}") from None
+
+
 def load_scene(path: str | Path | None = None, overrides: list[str] | None = None) -> Scene:
     """Read, override and validate a scene; ``None`` means the default scene.
 
@@ -108,13 +118,7 @@ def load_scene(path: str | Path | None = None, overrides: list[str] | None = Non
         SceneError: with a message that names the file, the key and the problem.
     """
     path = Path(path) if path is not None else DEFAULT_SCENE
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise SceneError(f"scene file not found: {path}") from None
-    except tomllib.TOMLDecodeError as e:
-        raise SceneError(f"{path}: not valid TOML: {e}") from None
-    data = apply_overrides(data, overrides or [])
+    data = apply_overrides(read_toml(path, "scene"), overrides or [])
     data.setdefault("name", path.stem)
     return load_scene_data(data, str(path))
 

@@ -20,7 +20,6 @@ import itertools
 import json
 import math
 import time
-import tomllib
 import traceback
 from pathlib import Path
 from typing import Any
@@ -29,7 +28,7 @@ from mpi4py import MPI
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from dolfinx_leuko.scene import SceneError, apply_overrides, load_scene_data
+from dolfinx_leuko.scene import SceneError, apply_overrides, load_scene_data, read_toml
 
 PLOTTED = ("drag_force_dyn", "torque_dyn_cm", "peak_cell_shear_ratio",
            "pressure_drop_cell_dyn_cm2", "shape_ratio", "tension_zone_ratio", "bond_tilt_deg",
@@ -52,12 +51,7 @@ def _format(v) -> str:
 
 def expand(path: Path, overrides: list[str] | None = None) -> tuple[StudyFile, list[dict]]:
     """The study and its scenes: a list of {"name", "values", "data"} (grid over the sweep)."""
-    try:
-        raw = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise SceneError(f"study file not found: {path}") from None
-    except tomllib.TOMLDecodeError as e:
-        raise SceneError(f"{path}: not valid TOML: {e}") from None
+    raw = read_toml(path, "study")
     try:
         study = StudyFile.model_validate(raw)
     except ValidationError as e:
@@ -67,10 +61,7 @@ def expand(path: Path, overrides: list[str] | None = None) -> tuple[StudyFile, l
         base_path = Path(study.base)
         if not base_path.is_absolute():
             base_path = path.parent / base_path
-        try:
-            base = tomllib.loads(base_path.read_text())
-        except FileNotFoundError:
-            raise SceneError(f"{path}: base scene not found: {base_path}") from None
+        base = read_toml(base_path, f"{path}: base scene")
         source = str(base_path)
     else:
         base, source = dict(study.base), str(path)
