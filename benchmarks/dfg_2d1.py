@@ -24,7 +24,6 @@ from pathlib import Path
 from mpi4py import MPI
 
 import numpy as np
-
 from dolfinx import fem
 
 from dolfinx_leuko.geometry.dfg import TAGS, dfg_mesh

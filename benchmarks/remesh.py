@@ -14,9 +14,8 @@ from pathlib import Path
 
 from mpi4py import MPI
 
-import numpy as np
-
 import dolfinx.jit
+import numpy as np
 
 from dolfinx_leuko.geometry import shapes
 from dolfinx_leuko.geometry.channel import ChannelSizes

@@ -18,7 +18,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
 from dolfinx import fem
 
 from dolfinx_leuko.physics import kinetics as kin
@@ -95,7 +94,8 @@ class BondState:
 
     def advance(self, dt: float) -> np.ndarray:
         """N_b after a step dt (s) at the current stretch (exact Riccati step); returns dN/dt
-        at the start of the step (for eq 11)."""
+        at the start of the step (for eq 11).
+        """
         xi, _ = self.stretch()
         kp, km = self.rates(xi)
         Nr, Nl = self.densities()
@@ -106,8 +106,9 @@ class BondState:
         return dNdt
 
     def max_step(self, dt: float, max_change: float) -> float:
-        """dt limited so that N_b changes by at most ``max_change`` N_b0 over the step, and
-        stays resolved near N_bc (relative change limited where N_b is small)."""
+        """Dt limited so that N_b changes by at most ``max_change`` N_b0 over the step, and
+        stays resolved near N_bc (relative change limited where N_b is small).
+        """
         xi, _ = self.stretch()
         kp, km = self.rates(xi)
         Nr, Nl = self.densities()
@@ -134,7 +135,8 @@ class BondState:
 
     def trailing_edge(self, zone: tuple[float, float]) -> float | None:
         """P_c: σ where N_b rises through N_bc, searching inward from the zone's trailing
-        (lower-σ) end; None when the whole zone is below N_bc (detached)."""
+        (lower-σ) end; None when the whole zone is below N_bc (detached).
+        """
         s, N = self.profile()
         inside = (s >= zone[0] - 1e-12) & (s <= zone[1] + 1e-12)
         s, N = s[inside], N[inside]

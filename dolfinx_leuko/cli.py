@@ -33,9 +33,8 @@ def _err(msg: str) -> int:
 
 def derived_numbers(scene) -> dict:
     """Numbers derived from a scene's parameters, reported by ``--dry-run``."""
-    from dolfinx_leuko.scaling import Scaling, reynolds_number
-
     from dolfinx_leuko.physics.kinetics import rate_law_of
+    from dolfinx_leuko.scaling import Scaling, reynolds_number
 
     p = scene.physical()
     s = Scaling.from_parameters(p)

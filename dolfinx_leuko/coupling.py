@@ -12,7 +12,6 @@
 from __future__ import annotations
 
 import numpy as np
-
 import scifem
 
 from dolfinx_leuko.geometry import shapes
@@ -22,7 +21,8 @@ from dolfinx_leuko.problems.shell import Shell
 
 def shell_outline(shell: Shell, h_cut: float) -> tuple[shapes.Outline, np.ndarray]:
     """The wetted outline of the shell's current shape (units of R_c), and the nodes
-    (σ, x, y) it was made from, on every rank."""
+    (σ, x, y) it was made from, on every rank.
+    """
     xs = shell.comm.bcast(shell.shape(), root=0)
     return shapes.from_points(xs[:, 1:], h_cut), xs
 
@@ -30,7 +30,8 @@ def shell_outline(shell: Shell, h_cut: float) -> tuple[shapes.Outline, np.ndarra
 def fluid_traction_on_shell(flow: ExteriorFlow, shell: Shell, nodes: np.ndarray,
                             h_cut: float, stress_ratio: float) -> dict:
     """Set the shell's traction fields from the solved exterior flow; return the nodal
-    tractions (units of τ_w) and their resultant per unit width (units τ_w R_c)."""
+    tractions (units of τ_w) and their resultant per unit width (units τ_w R_c).
+    """
     sig = flow._stress()
     s, x = nodes[:, 0], nodes[:, 1:]
     # counter-clockwise tangent and outward normal at the nodes (periodic differences)

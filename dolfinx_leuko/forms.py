@@ -10,10 +10,9 @@ from __future__ import annotations
 
 from mpi4py import MPI
 
-import numpy as np
-
 import basix.ufl
 import dolfinx
+import numpy as np
 import ufl
 from dolfinx.fem import IntegralType
 

@@ -11,10 +11,9 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 import basix.ufl
 import dolfinx
+import numpy as np
 from dolfinx import cpp as _cpp
 from dolfinx import fem
 

@@ -14,9 +14,8 @@ from dataclasses import dataclass, field
 from mpi4py import MPI
 from petsc4py import PETSc
 
-import numpy as np
-
 import dolfinx.fem.petsc as fem_petsc
+import numpy as np
 from dolfinx import fem
 
 _KSP_REASONS = {v: k for k, v in PETSc.KSP.ConvergedReason.__dict__.items()

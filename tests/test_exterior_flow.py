@@ -4,10 +4,9 @@ import math
 
 from mpi4py import MPI
 
+import dolfinx
 import numpy as np
 import pytest
-
-import dolfinx
 import ufl
 from dolfinx import fem
 

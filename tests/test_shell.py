@@ -12,8 +12,11 @@ from dolfinx_leuko.geometry.ring import RingSizes, position, ring_mesh
 from dolfinx_leuko.params import ParameterError, make_parameters
 from dolfinx_leuko.problems import shell as shell_mod
 from dolfinx_leuko.problems.adhered_ring import AdhesionSetup, bond_profile, solve_adhered_ring
-from dolfinx_leuko.problems.ring_buckling import (analytic_critical_pressure,
-                                                  critical_pressure, follow_to_contact)
+from dolfinx_leuko.problems.ring_buckling import (
+    analytic_critical_pressure,
+    critical_pressure,
+    follow_to_contact,
+)
 from dolfinx_leuko.problems.shell import Shell, ShellMaterial
 
 

@@ -14,17 +14,17 @@ from dataclasses import dataclass, field
 
 from mpi4py import MPI
 
-import numpy as np
-
 import basix.ufl
 import dolfinx
+import numpy as np
 
 
 @dataclass(frozen=True)
 class RingSizes:
     """Element sizes in σ: ``coarse`` far away, ``fine`` at the ``points``, growing by the
     factor ``growth`` from one element to the next; ``zone`` intervals are kept fine whole.
-    ``breaks`` are σ values that must be nodes (e.g. the edges of a bonded zone)."""
+    ``breaks`` are σ values that must be nodes (e.g. the edges of a bonded zone).
+    """
 
     coarse: float = 2 * math.pi / 64
     fine: float = 2 * math.pi / 64
@@ -60,7 +60,6 @@ def node_positions(sizes: RingSizes, min_cells: int = 8) -> np.ndarray:
     fine = np.linspace(-math.pi, math.pi, 200001)
     rho = 1.0 / sizes.size(fine)
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (rho[1:] + rho[:-1]) * np.diff(fine))])
-    total = cum[-1]
     ends = breaks[1:] + [math.pi]
     for a, b in zip(breaks, ends):
         ca, cb = np.interp([a, b], fine, cum)
@@ -70,7 +69,6 @@ def node_positions(sizes: RingSizes, min_cells: int = 8) -> np.ndarray:
     s = np.concatenate(out)
     if len(s) < min_cells:
         s = np.linspace(-math.pi, math.pi, min_cells, endpoint=False)
-    del total
     return s
 
 

@@ -67,7 +67,6 @@ def bond_zone_fields(shell: Shell, setup: AdhesionSetup, fraction: float = 1.0,
     encloses less than πR²), at x = λ σ.
     """
     V = shell.fields["bond_density"].function_space
-    s = shell.sigma(V)
     # DG1 dofs at the zone edges belong to the cell on one side: decide by the cell midpoint
     mid = _cell_midpoints(V)
     inside = np.abs(mid) <= 0.5 * setup.zone_length + 1e-12
@@ -83,7 +82,6 @@ def bond_zone_fields(shell: Shell, setup: AdhesionSetup, fraction: float = 1.0,
     anchor = np.column_stack([stretch * sa, np.zeros_like(sa)])
     far = np.column_stack([sa, np.full_like(sa, -1.0)])
     shell.fields["anchor"].x.array[:] = np.where(ins[:, None], anchor, far).ravel()
-    del s
 
 
 def _cell_midpoints(V) -> np.ndarray:

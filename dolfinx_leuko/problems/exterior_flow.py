@@ -15,9 +15,8 @@ from pathlib import Path
 
 from mpi4py import MPI
 
-import numpy as np
-
 import dolfinx
+import numpy as np
 import scifem
 import ufl
 from dolfinx import fem
@@ -109,7 +108,7 @@ class ExteriorFlow:
         self._pressure_templates = _PRESSURE_FORMS[key]
 
     def inflow(self, x):
-        """u = y (1 − y/D): the Poiseuille profile with unit wall shear stress."""
+        """U = y (1 − y/D): the Poiseuille profile with unit wall shear stress."""
         return np.vstack([x[1] * (1.0 - x[1] / self.height), np.zeros_like(x[0])])
 
     def solve(self, outline: Outline, context: str = "exterior flow",

@@ -34,9 +34,8 @@ import math
 
 from petsc4py import PETSc
 
-import numpy as np
-
 import dolfinx.fem.petsc as fem_petsc
+import numpy as np
 
 from dolfinx_leuko.problems.shell import Shell, ShellMaterial
 from dolfinx_leuko.solvers import SolverError
@@ -136,7 +135,8 @@ __all__ = ["analytic_critical_pressure", "critical_pressure", "levy_material", "
 
 def _gap(shell: Shell) -> float:
     """Distance between the two points that approach in the mode-2 buckled ring (at σ = 0, π
-    vertically, σ = ±π/2 horizontally; the smaller one), at mesh nodes (rank 0 → all)."""
+    vertically, σ = ±π/2 horizontally; the smaller one), at mesh nodes (rank 0 → all).
+    """
     xs = shell.shape()
     g = None
     if shell.comm.rank == 0:
@@ -151,9 +151,8 @@ def _gap(shell: Shell) -> float:
 
 def set_mode2_guess(shell: Shell, amplitude: float) -> None:
     """u, ψ of the inextensible mode-2 buckle: w = ε cos 2θ, v = −(ε/2) sin 2θ, ψ = (3ε/2)
-    sin 2θ (θ the reference angle, θ = σ − π/2), tension, shear and pressure zero."""
-    from dolfinx_leuko.geometry.ring import position
-
+    sin 2θ (θ the reference angle, θ = σ − π/2), tension, shear and pressure zero.
+    """
     def u_of(x):
         th = np.arctan2(x[1], x[0])
         w, v = amplitude * np.cos(2 * th), -0.5 * amplitude * np.sin(2 * th)
@@ -163,7 +162,6 @@ def set_mode2_guess(shell: Shell, amplitude: float) -> None:
     shell.w[1].interpolate(lambda x: 1.5 * amplitude * np.sin(2 * np.arctan2(x[1], x[0])))
     for f in shell.w[2:]:
         f.x.array[:] = 0.0
-    del position
 
 
 def follow_to_contact(shell: Shell, steps: int = 40, final_area: float = 0.2,

@@ -26,18 +26,17 @@ from dataclasses import dataclass
 from mpi4py import MPI
 from petsc4py import PETSc
 
-import numpy as np
-
 import basix.ufl
 import dolfinx
+import numpy as np
 import ufl
 from dolfinx import fem
 
 from dolfinx_leuko.forms import FormTemplate, abstract_domain
 from dolfinx_leuko.geometry.ring import RingMesh, sigma_of
-from dolfinx_leuko.real_space import real_functionspace
 from dolfinx_leuko.physics import bonds as bond_physics
 from dolfinx_leuko.physics import shell as phys
+from dolfinx_leuko.real_space import real_functionspace
 from dolfinx_leuko.solvers import NewtonResult, direct_solver, newton_block
 
 QUADRATURE = 6
@@ -66,7 +65,6 @@ class _ShellForms:
         self.unknowns = [ufl.Coefficient(V) for V in spaces]
         W = ufl.MixedFunctionSpace(*spaces)
         tests = ufl.TestFunctions(W)
-        trials = ufl.TrialFunctions(W)
         c = lambda shape=(): ufl.Constant(dom, shape=shape)  # noqa: E731
         self.consts = {k: c() for k in ("B", "k0", "T_pre", "E", "A0", "L0", "p_ext",
                                         "K_s", "L_b", "rep_k", "rep_h", "area_on")}
@@ -103,7 +101,6 @@ class _ShellForms:
                     ufl.derivative(Fi, w, ufl.TrialFunction(V)))
                 row.append(None if a.empty() else a)
             Jb.append(row)
-        del trials
         self.F = [FormTemplate(comm, f_) for f_ in Fb]
         self.J = [[None if a is None else FormTemplate(comm, a) for a in row] for row in Jb]
         # diagnostics (rank-0 forms)
@@ -263,7 +260,8 @@ class Shell:
 
     def gather(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """(σ, values) of an unknown or field, owned dofs of all ranks, sorted by σ (rank 0
-        gets them; other ranks get empty arrays)."""
+        gets them; other ranks get empty arrays).
+        """
         f = self.fields[name] if name in self.fields else self.w[NAMES.index(name)]
         V = f.function_space
         n = V.dofmap.index_map.size_local
@@ -328,7 +326,8 @@ def dolfinx_version_ok() -> bool:
 
 def _cell_table(f: fem.Function) -> list[tuple[float, float, np.ndarray, np.ndarray]]:
     """Per owned cell: (σ_a, σ_b) of its end points (unwrapped so σ_b > σ_a), the σ of its
-    dofs (unwrapped alike) and their values (n_dofs, bs), gathered on every rank."""
+    dofs (unwrapped alike) and their values (n_dofs, bs), gathered on every rank.
+    """
     V = f.function_space
     msh = V.mesh
     x = V.tabulate_dof_coordinates()[:, :2]

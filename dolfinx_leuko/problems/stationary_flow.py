@@ -23,10 +23,9 @@ from dataclasses import dataclass, field
 from mpi4py import MPI
 from petsc4py import PETSc
 
-import numpy as np
-
 import basix.ufl
 import dolfinx.fem.petsc as fem_petsc
+import numpy as np
 import ufl
 from dolfinx import fem
 

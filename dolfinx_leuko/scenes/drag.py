@@ -20,9 +20,8 @@ import time
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
-
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
 
 from dolfinx_leuko.geometry import shapes
 from dolfinx_leuko.geometry.channel import ChannelSizes

@@ -18,9 +18,8 @@ import math
 import time
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict
-
 import numpy as np
+from pydantic import BaseModel, ConfigDict
 
 from dolfinx_leuko.coupling import fluid_traction_on_shell, shell_outline
 from dolfinx_leuko.geometry.channel import ChannelSizes

@@ -21,9 +21,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict
-
 import numpy as np
+from pydantic import BaseModel, ConfigDict
 
 from dolfinx_leuko.bonds import BondState, KineticsData
 from dolfinx_leuko.io.tables import provenance, write_csv, write_json, write_resolved
