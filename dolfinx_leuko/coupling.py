@@ -55,3 +55,169 @@ def fluid_traction_on_shell(flow: ExteriorFlow, shell: Shell, nodes: np.ndarray,
     mid = 0.5 * (t + np.roll(t, -1, axis=0))
     return {"sigma": s, "normal": tn, "tangential": tt,
             "resultant": (mid * seg[:, None]).sum(axis=0)}
+
+
+def _project_sigma(points: np.ndarray, s: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """σ of the nearest point on the closed polyline x(σ) (nodes sorted by σ) to each point."""
+    a = x
+    b = np.roll(x, -1, axis=0)
+    sa = s
+    sb = np.roll(s, -1)
+    sb = np.where(sb <= sa, sb + 2 * np.pi, sb)
+    ab = b - a
+    L2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+    out = np.empty(len(points))
+    for k, q in enumerate(points):
+        t = np.clip(np.einsum("ij,ij->i", q - a, ab) / L2, 0.0, 1.0)
+        d = np.linalg.norm(a + t[:, None] * ab - q, axis=1)
+        j = int(np.argmin(d))
+        out[k] = sa[j] + t[j] * (sb[j] - sa[j])
+    return (out + np.pi) % (2 * np.pi) - np.pi
+
+
+def _cell_lengths(shell: Shell) -> np.ndarray:
+    """Reference length of each cell (∫ dS over it, exact for the discrete ring), per DG0 dof
+    (first component) of the fluid-force space."""
+    import ufl
+    from dolfinx import fem
+
+    V0 = fem.functionspace(shell.ring.mesh, ("DG", 0))
+    v = ufl.TestFunction(V0)
+    dS = ufl.Measure("dx", domain=shell.ring.mesh, metadata={"quadrature_degree": 4})
+    b = fem.assemble_vector(fem.form(v * dS))
+    b.scatter_reverse(la_insert())
+    # the blocked DG0 vector space and the scalar DG0 space number cells alike
+    return b.array
+
+
+def la_insert():
+    """InsertMode for a DOLFINx vector's reverse scatter (add the ghost contributions)."""
+    from dolfinx import la
+
+    return la.InsertMode.add
+
+
+def _cell_traction_integrals(shell: Shell) -> np.ndarray:
+    """∫ over each cell of the traction fields as the shell applies them (follower, current
+    configuration), per DG0 block: shape (n_cells_local, 2)."""
+    import ufl
+    from dolfinx import fem
+
+    from dolfinx_leuko.physics import shell as phys
+
+    V = shell.fields["fluid_force"].function_space
+    v = ufl.TestFunction(V)
+    kin = phys.Kinematics(shell.ring.mesh, shell.w[0], shell.w[1])
+    t = phys.surface_traction(kin, shell.fields["traction_n"], shell.fields["traction_t"])
+    dS = ufl.Measure("dx", domain=shell.ring.mesh, metadata={"quadrature_degree": 6})
+    b = fem.assemble_vector(fem.form(ufl.inner(t, v) * dS))
+    b.scatter_reverse(la_insert())
+    return b.array.reshape(-1, 2)
+
+
+def conservative_fluid_force(flow: ExteriorFlow, shell: Shell, nodes: np.ndarray,
+                             force_ratio: float, over_fields: bool = False) -> np.ndarray:
+    """Put the fluid's force on the shell so that it sums exactly to the volume-method force.
+
+    The reactions of the flow residual at the velocity dofs of the cell and the wedge
+    closures are the nodal forces of the fluid on the cell (they sum to the volume-method
+    drag and lift). Each is spread over its lumped tile of the boundary (for P2: h/6 at either
+    side of a vertex, the middle 2h/3 of a facet for a midpoint, so that force / tile length
+    is the traction), the tiles are mapped to the shell's reference coordinate by projecting
+    the nodes onto the shell, and the shell's DG0 field ``fluid_force`` (per reference length)
+    receives, cell by cell, the part of each tile it overlaps. ``force_ratio`` converts the
+    flow's force units (τ_w R_c) to the shell's (B/R_c²). Returns the total force handed over
+    (flow units).
+
+    ``over_fields``: the traction fields (:func:`fluid_traction_on_shell`, follower loads
+    that turn with the membrane) carry the bulk of the load, and ``fluid_force`` only the
+    difference cell by cell, so that the sum is still exactly the nodal forces (in the current
+    configuration) while the dead part of the load stays small.
+    """
+    from mpi4py import MPI
+
+    fl = flow.flow
+    r = fl.reaction()
+    V, _ = fl.W.sub(0).collapse()
+    coords = V.tabulate_dof_coordinates()[:, :2]
+    wd, vd = [], []
+    for tag in (5, 6):  # cell and closure (geometry.channel.CELL, CLOSURE)
+        if tag in fl._bc_dofs:
+            wd.append(fl._bc_dofs[tag][0])
+            vd.append(fl._bc_dofs[tag][1])
+    wd, vd = np.concatenate(wd), np.concatenate(vd)
+    n_owned = fl.W.dofmap.index_map.size_local
+    own = wd < n_owned
+    rl = r.getArray(readonly=True)
+    start = r.getOwnershipRange()[0]
+    del start
+    local = {}
+    for w, v in zip(wd[own], vd[own]):
+        node, comp = divmod(int(v), 2)
+        key = tuple(np.round(coords[node], 12))
+        local.setdefault(key, np.zeros(2))[comp] = -rl[w]
+    r.destroy()
+    parts = shell.comm.allgather(list(local.items()))
+    merged: dict = {}
+    for part in parts:
+        for k, f in part:
+            merged[k] = merged.get(k, np.zeros(2)) + f
+    pts = np.array(list(merged.keys()))
+    forces = np.array(list(merged.values()))
+    s_nodes, x_nodes = nodes[:, 0], nodes[:, 1:]
+    # the chain runs from the leading foot over the top to the trailing foot: in σ mod 2π it
+    # does not cross the contact (σ = 0), where the outline is cut
+    sig = np.mod(_project_sigma(pts, s_nodes, x_nodes), 2 * np.pi)
+    order = np.argsort(sig)
+    sig, pts, forces = sig[order], pts[order], forces[order]
+    # the chain foot - cut - top - cut - foot alternates vertex, midpoint, vertex, ...
+    n = len(sig)
+    if n % 2 == 0:
+        raise RuntimeError("the cell's boundary nodes do not form a chain of P2 facets")
+    tiles = []
+    for k in range(0, n - 1, 2):
+        v0, m, v1 = k, k + 1, k + 2
+        s0, sm, s1 = sig[v0], sig[m], sig[v1]
+        # tile boundaries at arc fractions 1/6 and 5/6 of the facet, mapped to σ along the
+        # piecewise-linear σ(arc) through the three nodes (the midpoint at arc 1/2)
+        def at(frac):
+            return s0 + (sm - s0) * frac / 0.5 if frac <= 0.5 else sm + (s1 - sm) * (frac - 0.5) / 0.5
+
+        tiles.append((at(0.0), at(1 / 6), v0, 1 / 6))
+        tiles.append((at(1 / 6), at(5 / 6), m, 2 / 3))
+        tiles.append((at(5 / 6), at(1.0), v1, 1 / 6))
+    # a vertex shared by two facets has two tiles: its force splits by the tile lengths
+    share: dict = {}
+    for a, b, node, w in tiles:
+        share[node] = share.get(node, 0.0) + w
+    field = shell.fields["fluid_force"]
+    Vf = field.function_space
+    msh = Vf.mesh
+    geo = msh.geometry
+    ncells = msh.topology.index_map(1).size_local + msh.topology.index_map(1).num_ghosts
+    from dolfinx_leuko.geometry.ring import sigma_of
+
+    lengths = _cell_lengths(shell)
+    follower = _cell_traction_integrals(shell) if over_fields else None
+    A = np.array([t[0] for t in tiles])
+    Bt = np.array([t[1] for t in tiles])
+    Fw = np.array([forces[t[2]] * (t[3] / share[t[2]]) for t in tiles])
+    width = np.maximum(Bt - A, 1e-300)
+    vals = np.zeros((len(field.x.array) // 2, 2))
+    for c in range(ncells):
+        ca, cb = sigma_of(geo.x[geo.dofmap[c][:2], :2])
+        if cb <= ca:
+            cb += 2 * np.pi
+        total = np.zeros(2)
+        for shift in (0.0, 2 * np.pi, -2 * np.pi):
+            ov = np.clip(np.minimum(Bt + shift, cb) - np.maximum(A + shift, ca), 0.0, None)
+            total += (Fw * (ov / width)[:, None]).sum(axis=0)
+        dof = Vf.dofmap.cell_dofs(c)[0]
+        vals[dof] = force_ratio * total
+        if follower is not None:
+            vals[dof] -= follower[dof]
+        vals[dof] /= lengths[dof]
+    field.x.array[:] = vals.ravel()
+    field.x.scatter_forward()
+    del MPI
+    return forces.sum(axis=0)

@@ -10,7 +10,7 @@ from dolfinx_leuko.scenes.equilibrium import solve_equilibrium, summarize
 
 def equilibrium(comm, tau):
     p = make_parameters({"wall_shear_stress": tau})
-    state = solve_equilibrium(comm, p, 2e-4, level=0, edge=2e-6, h_cut=1e-5, tol=1e-7)
+    state = solve_equilibrium(comm, p, 2e-4, level=0, edge=2e-6, h_cut=1e-5, tol=1e-8)
     out = summarize(p, state)
     state["shell"].destroy()
     state["flow"].flow.destroy()
@@ -24,8 +24,10 @@ def test_equilibrium_under_flow():
         assert s["force_balance_residual"] < 1e-8
         assert s["bond_force_dyn"][0] == pytest.approx(-s["applied_fluid_force_dyn"],
                                                        rel=1e-8)
-        # the traction handed to the shell integrates to the flow's own drag within 2 %
-        assert s["traction_transfer_error"] < 0.02
+        # the fluid force handed to the shell is the flow's own (volume-method) drag, and the
+        # bonds balance it: exterior drag + bond forces = 0 to 1e-8
+        assert s["traction_transfer_error"] < 1e-8
+        assert abs(s["drag_force_dyn"] + s["bond_force_dyn"][0]) < 1e-8 * s["drag_force_dyn"]
         assert s["area_error"] < 1e-12
         assert 0.0 < s["tension_zone_ratio"] < 0.5 and 0.0 < s["bond_tilt_deg"] < 90.0
     # more deformed and pulled harder at higher shear (Figs 4b, 6c, 9a): flatter shape,

@@ -11,7 +11,8 @@ with the loads
 - external pressure ``p_ext`` (inward, per current length),
 - a uniform body load ``body`` (per reference length),
 - fluid tractions ``traction_n``, ``traction_t`` (outward normal and tangential, per current
-  length; DG2 fields on the S-mesh),
+  length; DG2 fields on the S-mesh), or the fluid force ``fluid_force`` per reference length
+  (a DG0 vector field: the conservative transfer of :mod:`dolfinx_leuko.coupling`),
 - bond springs (:mod:`dolfinx_leuko.physics.bonds`: density, anchors, K_s, L_b),
 - the wall repulsion (stiffness, reach, a mask).
 
@@ -51,7 +52,8 @@ def _elements():
     R3 = basix.ufl.element("DG", "interval", 0, shape=(3,))
     DG1v = basix.ufl.element("DG", "interval", 1, shape=(2,))
     DG2 = basix.ufl.element("DG", "interval", 2)
-    return P2v, P2, DG1, R1, R3, DG1v, DG2
+    DG0v = basix.ufl.element("DG", "interval", 0, shape=(2,))
+    return P2v, P2, DG1, R1, R3, DG1v, DG2, DG0v
 
 
 class _ShellForms:
@@ -59,7 +61,7 @@ class _ShellForms:
 
     def __init__(self, comm, rigid: bool, n_exp: float = 1.0):
         dom = abstract_domain("interval", 2, gdim=2)
-        P2v, P2, DG1, R1, R3, DG1v, DG2 = _elements()
+        P2v, P2, DG1, R1, R3, DG1v, DG2, DG0v = _elements()
         self.elements = [P2v, P2, DG1, DG1, R1] + ([R3] if rigid else [])
         spaces = [ufl.FunctionSpace(dom, e) for e in self.elements]
         self.unknowns = [ufl.Coefficient(V) for V in spaces]
@@ -71,7 +73,7 @@ class _ShellForms:
         self.consts["body"] = c((2,))
         # fields on the S-mesh
         self.field_elements = {"traction_n": DG2, "traction_t": DG2, "bond_density": DG1,
-                               "anchor": DG1v, "repulsion_mask": DG1}
+                               "anchor": DG1v, "repulsion_mask": DG1, "fluid_force": DG0v}
         self.fields = {k: ufl.Coefficient(ufl.FunctionSpace(dom, e))
                        for k, e in self.field_elements.items()}
         u, psi, T, Q, p = self.unknowns[:5]
@@ -83,7 +85,7 @@ class _ShellForms:
         dS = ufl.Measure("dx", domain=dom, metadata={"quadrature_degree": QUADRATURE})
         bond = bond_physics.spring_traction(kin.x, f["anchor"], f["bond_density"], k["K_s"],
                                             k["L_b"])
-        load = (phys.follower_pressure(kin, k["p_ext"]) + k["body"]
+        load = (phys.follower_pressure(kin, k["p_ext"]) + k["body"] + f["fluid_force"]
                 + phys.surface_traction(kin, f["traction_n"], f["traction_t"]) + bond
                 + phys.wall_repulsion(kin, k["rep_k"], k["rep_h"], f["repulsion_mask"]))
         self.load = load

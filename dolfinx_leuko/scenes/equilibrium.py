@@ -9,7 +9,7 @@ traction is ramped in over the first iterations and under-relaxed.
 Scene tables: ``[shape] contact_length`` (default ``parameters.initial_contact_length``);
 ``[mesh] level`` (exterior flow), ``edge`` (shell elements at the contact edges, default
 20 nm), ``h_cut`` (default 0.1 µm: above the bond length, so the bonded contact is not
-wetted); ``[solver] tol`` (shape change, units of R_c, default 1e-7), ``relax`` (0.7).
+wetted); ``[solver] tol`` (shape change, units of R_c, default 1e-8), ``relax`` (0.7).
 """
 
 from __future__ import annotations
@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
-from dolfinx_leuko.coupling import fluid_traction_on_shell, shell_outline
+from dolfinx_leuko.coupling import (conservative_fluid_force, fluid_traction_on_shell,
+                                    shell_outline)
 from dolfinx_leuko.geometry.channel import ChannelSizes
 from dolfinx_leuko.io.tables import provenance, write_csv, write_json, write_resolved
 from dolfinx_leuko.params import ParameterError, quantity
@@ -41,7 +42,7 @@ class EquilibriumTables(BaseModel):
     level: int = 1
     edge: float | str = "20 nm"
     h_cut: float | str = "0.1 um"
-    tol: float = 1e-7
+    tol: float = 1e-8
     relax: float = 0.7
     max_iterations: int = 60
 
@@ -62,6 +63,7 @@ def solve_equilibrium(comm, p, contact_length: float, level: int = 1, edge: floa
     flow = ExteriorFlow(comm, p, sizes=ChannelSizes(wedge=max(hc, 0.0025)).refined(2.0**level),
                         h_cut=hc)
     stress_ratio = p.wall_shear_stress * R**3 / B
+    force_ratio = stress_ratio  # τ_w R_c (force per width) in units of B/R_c²
     history = []
     x_prev = shell.comm.bcast(shell.shape(), root=0)[:, 1:]
 
@@ -73,14 +75,22 @@ def solve_equilibrium(comm, p, contact_length: float, level: int = 1, edge: floa
 
     # 1. the drag on the initial shape, ramped in by continuation: the bonds resist it by
     #    tilting, a geometric stiffness that is nil at zero load (no damping helps there)
+    names = ("traction_n", "traction_t", "fluid_force")
+
+    def transfer(scale):
+        """Follower traction fields plus the conservative correction (exact resultant)."""
+        fluid_traction_on_shell(flow, shell, nodes, hc, scale * stress_ratio)
+        return conservative_fluid_force(flow, shell, nodes, scale * force_ratio,
+                                        over_fields=True)
+
     res, nodes = flow_on(1)
-    fluid = fluid_traction_on_shell(flow, shell, nodes, hc, stress_ratio)
-    full = [shell.fields[n].x.array.copy() for n in ("traction_n", "traction_t")]
+    fluid = transfer(1.0)
+    full = [shell.fields[n].x.array.copy() for n in names]
     done, scale = 0.0, 1e-4
     while done < 1.0:
         target = min(1.0, scale)
         snap = shell.snapshot()
-        for n, a in zip(("traction_n", "traction_t"), full):
+        for n, a in zip(names, full):
             shell.fields[n].x.array[:] = target * a
         try:
             shell.solve(context=f"equilibrium: drag ramp {target:.3g}", max_it=30)
@@ -93,6 +103,7 @@ def solve_equilibrium(comm, p, contact_length: float, level: int = 1, edge: floa
                 raise
     # 2. fixed point on the shape: flow around the current shape, shell under it
     old = full
+    fluid_total = fluid
     for k in range(max_iterations):
         x = shell.comm.bcast(shell.shape(), root=0)[:, 1:]
         dx = float(np.abs(x - x_prev).max())
@@ -104,11 +115,15 @@ def solve_equilibrium(comm, p, contact_length: float, level: int = 1, edge: floa
         if k > 0 and dx < tol:
             break
         res, nodes = flow_on(k + 2)
-        fluid = fluid_traction_on_shell(flow, shell, nodes, hc, stress_ratio)
-        new = [shell.fields[n].x.array.copy() for n in ("traction_n", "traction_t")]
-        for n, a, b in zip(("traction_n", "traction_t"), new, old):
-            shell.fields[n].x.array[:] = relax * a + (1.0 - relax) * b
-        old = [shell.fields[n].x.array.copy() for n in ("traction_n", "traction_t")]
+        if dx < 100 * tol:
+            # near the fixed point: no relaxation, and the correction matched to the
+            # final shape, so that the resultant handed over is the flow's to round-off
+            fluid_total = transfer(1.0)
+        else:
+            fluid_total = transfer(1.0)
+            for n, b in zip(names, old):
+                shell.fields[n].x.array[:] = relax * shell.fields[n].x.array + (1 - relax) * b
+        old = [shell.fields[n].x.array.copy() for n in names]
         shell.solve(context=f"equilibrium iteration {k + 1}", max_it=30)
     else:
         raise SolverError(f"shell-flow iteration did not converge in {max_iterations} "
@@ -120,7 +135,7 @@ def solve_equilibrium(comm, p, contact_length: float, level: int = 1, edge: floa
     # tractions applied to the shell (units B/R³ × R): their resultant against the bonds'
     applied = _applied_fluid_resultant(shell)
     return {"shell": shell, "setup": setup, "flow": flow, "flow_result": res,
-            "bonds": bp, "diagnostics": d, "history": history, "fluid": fluid,
+            "bonds": bp, "diagnostics": d, "history": history, "fluid": fluid_total,
             "bond_resultant": (fx_b, fy_b), "applied_fluid": applied,
             "stress_ratio": stress_ratio}
 
@@ -134,6 +149,7 @@ def _applied_fluid_resultant(shell):
 
     kin = phys.Kinematics(shell.ring.mesh, shell.w[0], shell.w[1])
     f = phys.surface_traction(kin, shell.fields["traction_n"], shell.fields["traction_t"])
+    f = f + shell.fields["fluid_force"]
     dS = ufl.Measure("dx", domain=shell.ring.mesh, metadata={"quadrature_degree": 6})
     return tuple(shell.comm.allreduce(fem.assemble_scalar(fem.form(f[i] * dS)))
                  for i in range(2))
