@@ -197,3 +197,31 @@ def plot_study(out: Path, rows: list[dict], keys: list[str]) -> None:
     fig.tight_layout()
     fig.savefig(out / "study.png", dpi=110)
     plt.close(fig)
+    _plot_shapes(out, rows, k0)
+
+
+def _plot_shapes(out: Path, rows: list[dict], key: str) -> None:
+    """The scenes' cell shapes overlaid (like the paper's Fig 4b), where they wrote one."""
+    import numpy as np
+
+    import matplotlib.pyplot as plt
+
+    shapes = [(r, out / r["scene"] / "shape.csv") for r in rows]
+    shapes = [(r, f) for r, f in shapes if f.exists() and not r["error"]]
+    if not shapes:
+        return
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for r, f in shapes:
+        import pandas as pd
+
+        d = pd.read_csv(f, comment="#")
+        x, y = np.append(d["x_um"], d["x_um"][0]), np.append(d["y_um"], d["y_um"][0])
+        ax.plot(x, y, label=f"{key.split('.')[-1]} = {r[key]}")
+    ax.axhline(0, color="0.5")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (µm), flow →")
+    ax.set_ylabel("y (µm)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "shapes.png", dpi=120)
+    plt.close(fig)
