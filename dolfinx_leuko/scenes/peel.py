@@ -7,7 +7,8 @@ stepping is operator splitting: the shell in elastic equilibrium with the curren
 then the bond density advanced by the kinetics (exact Riccati step at the current stretch,
 eqs 7-9), the step limited by the change of N_b. The trailing edge P_c (where N_b = N_bc on
 the upstream side) and its speed V_p (eq 11 and the level-set speed) are recorded until the
-fronts meet (detachment) or ``time.end``.
+fronts meet (detachment) or ``time.end``. If no equilibrium is found even for a tiny step,
+the run stops there, says so (``stopped`` in the summary) and keeps what it computed.
 
 Scene tables: ``[shape] contact_length``; ``[load] pull`` (dyn/cm, default 2e-3);
 ``[mesh] edge`` (element size in the zone, default 20 nm), ``[time] end`` (s, default 30),
@@ -60,6 +61,7 @@ class PeelHistory:
     profiles: list = field(default_factory=list)
     first_rupture: float | None = None
     detachment: float | None = None
+    stopped: str = ""
     steps: int = 0
 
     def level_set_speed(self) -> np.ndarray:
@@ -115,12 +117,16 @@ def simulate(comm, p, zone_length: float, pull: float, edge: float, t_end: float
         bonds.advance(dt)
         try:
             res = shell.solve(context=f"peel t = {t + dt:.4g} s", max_it=40)
-        except SolverError:
+        except SolverError as err:
             bonds.N.x.array[:] = snap_n
             shell.restore(snap)
             dt *= 0.25
             if dt < 1e-7:
-                h.detachment = t  # no equilibrium with the bonds left: the ring comes off
+                # no equilibrium found even for a tiny step: a limit point (the ring comes
+                # off) or a solver failure; not told apart, so reported and not called a
+                # detachment. What was computed so far is kept.
+                h.stopped = (f"Newton failed at t = {t:.6g} s with steps down to {dt:.1e} s "
+                             f"(loss of equilibrium or solver failure): {err}")
                 break
             continue
         t += dt
@@ -183,6 +189,7 @@ def run(scene: Scene, out: Path, comm) -> dict:
     summary = {
         "scene": scene.name, "kind": "peel",
         "first_rupture_time_s": h.first_rupture, "detachment_time_s": h.detachment,
+        "stopped": h.stopped,
         "steps": h.steps, "initial_bond_density_cm2": KineticsData.from_parameters(p).initial,
         "contact_length_um": lc * 1e4, "pull_dyn_cm": pull,
         "wall_time_s": time.perf_counter() - t0, "parameters": p.values,
@@ -212,6 +219,8 @@ def run(scene: Scene, out: Path, comm) -> dict:
         _plot(out, h, p)
         print(f"leuko: first rupture at {h.first_rupture} s, detachment at {h.detachment} s "
               f"after {h.steps} steps -> {out}", flush=True)
+        if h.stopped:
+            print(f"leuko: stopped early: {h.stopped}", flush=True)
     return summary
 
 
