@@ -134,8 +134,6 @@ def conservative_fluid_force(flow: ExteriorFlow, shell: Shell, nodes: np.ndarray
     difference cell by cell, so that the sum is still exactly the nodal forces (in the current
     configuration) while the dead part of the load stays small.
     """
-    from mpi4py import MPI
-
     fl = flow.flow
     r = fl.reaction()
     V, _ = fl.W.sub(0).collapse()
@@ -149,8 +147,6 @@ def conservative_fluid_force(flow: ExteriorFlow, shell: Shell, nodes: np.ndarray
     n_owned = fl.W.dofmap.index_map.size_local
     own = wd < n_owned
     rl = r.getArray(readonly=True)
-    start = r.getOwnershipRange()[0]
-    del start
     local = {}
     for w, v in zip(wd[own], vd[own]):
         node, comp = divmod(int(v), 2)
@@ -219,5 +215,4 @@ def conservative_fluid_force(flow: ExteriorFlow, shell: Shell, nodes: np.ndarray
         vals[dof] /= lengths[dof]
     field.x.array[:] = vals.ravel()
     field.x.scatter_forward()
-    del MPI
     return forces.sum(axis=0)
