@@ -45,3 +45,21 @@ def test_equilibrium_serial_equals_parallel():
     b = equilibrium(MPI.COMM_SELF, 6.0)
     assert a["drag_force_dyn"] == pytest.approx(b["drag_force_dyn"], rel=1e-6)
     assert a["shape_ratio"] == pytest.approx(b["shape_ratio"], rel=1e-6)
+
+
+def test_drag_scene_on_the_equilibrium_shape(tmp_path):
+    """The shape an equilibrium run writes is a valid `points` cell for the drag scene, which
+    then feels the same drag (same flow, the outline re-meshed from the written points)."""
+    from pathlib import Path
+
+    from dolfinx_leuko import scenes
+    from dolfinx_leuko.scene import load_scene
+
+    repo = Path(__file__).resolve().parent.parent
+    comm = MPI.COMM_WORLD
+    eq = scenes.run(load_scene(repo / "scenes" / "equilibrium.toml"), tmp_path / "eq", comm)
+    drag = scenes.run(load_scene(None, ['shape.type="points"',
+                                        f'shape.points="{tmp_path / "eq" / "shape.csv"}"',
+                                        'mesh.h_cut="0.1 um"', "mesh.level=0"]),
+                      tmp_path / "drag", comm)
+    assert drag["drag_force_dyn"] == pytest.approx(eq["drag_force_dyn"], rel=1e-3)

@@ -7,7 +7,7 @@ Scene tables:
     ``contact_length`` (cap; default ``parameters.initial_contact_length``);
     ``aspect`` (ellipse: H_c/W_c, at the enclosed area of ``parameters.area_rule``);
     ``center_height`` (circle: resting on the wall if absent, free above it if given);
-    ``points`` (a CSV file of x, y in cm, e.g. the shape table of another scene).
+    ``points`` (a CSV file of x, y in cm, or the ``shape.csv`` of an equilibrium or peel run).
 ``[mesh]``
     ``level`` (0, 1, 2, ...: every mesh size halves per level; default 1); ``degree`` (2 or 3);
     ``h_cut`` (gap below which the contact wedges are cut, default 0.04 µm).
@@ -93,13 +93,27 @@ def outline_of(scene: Scene, geo: DragShape, mesh: DragMesh, p) -> shapes.Outlin
         path = Path(geo.points)
         if not path.is_absolute() and scene.source:
             path = Path(scene.source).parent / path
-        xy = np.loadtxt(path, delimiter=",", comments="#", ndmin=2, usecols=(0, 1),
-                        skiprows=_header_rows(path))
-        return shapes.from_points(xy / R, h_cut)
+        return shapes.from_points(read_points(path) / R, h_cut)
     except shapes.ShapeError as e:
         raise SceneError(str(e)) from None
     except OSError as e:
         raise SceneError(f"shape.points: {e}") from None
+
+
+def read_points(path: Path) -> np.ndarray:
+    """Cell outline points (cm) from a CSV: columns ``x_um, y_um`` (a shape table written by
+    the equilibrium or peel scene), ``x, y`` (cm), or the first two columns (cm)."""
+    import pandas as pd
+
+    head = _header_rows(path)
+    if head == 0:
+        return np.loadtxt(path, delimiter=",", comments="#", ndmin=2, usecols=(0, 1))
+    d = pd.read_csv(path, comment="#")
+    if {"x_um", "y_um"} <= set(d.columns):
+        return 1e-4 * d[["x_um", "y_um"]].to_numpy(dtype=float)
+    if {"x", "y"} <= set(d.columns):
+        return d[["x", "y"]].to_numpy(dtype=float)
+    return d.iloc[:, :2].to_numpy(dtype=float)
 
 
 def _header_rows(path: Path) -> int:
