@@ -93,8 +93,9 @@ class BondState:
         return self.data.receptors * self.R**2, self.data.ligands * self.R**2
 
     def advance(self, dt: float) -> np.ndarray:
-        """N_b after a step dt (s) at the current stretch (exact Riccati step); returns dN/dt
-        at the start of the step (for eq 11).
+        """Advance N_b over a step dt (s) at the current stretch (exact Riccati step).
+
+        Returns dN/dt at the start of the step.
         """
         xi, _ = self.stretch()
         kp, km = self.rates(xi)
@@ -106,8 +107,10 @@ class BondState:
         return dNdt
 
     def max_step(self, dt: float, max_change: float) -> float:
-        """Dt limited so that N_b changes by at most ``max_change`` N_b0 over the step, and
-        stays resolved near N_bc (relative change limited where N_b is small).
+        """The step ``dt`` limited by the change of N_b.
+
+        At most ``max_change`` N_b0 over the step, and a relative change limited where N_b is
+        small, so that the approach to N_bc stays resolved.
         """
         xi, _ = self.stretch()
         kp, km = self.rates(xi)
@@ -134,8 +137,9 @@ class BondState:
         return uniq, vals
 
     def trailing_edge(self, zone: tuple[float, float]) -> float | None:
-        """P_c: σ where N_b rises through N_bc, searching inward from the zone's trailing
-        (lower-σ) end; None when the whole zone is below N_bc (detached).
+        """P_c, the σ where N_b rises through N_bc, from the zone's trailing end inward.
+
+        None when the whole zone is below N_bc (detached).
         """
         s, N = self.profile()
         inside = (s >= zone[0] - 1e-12) & (s <= zone[1] + 1e-12)

@@ -20,8 +20,9 @@ from dolfinx_leuko.problems.shell import Shell
 
 
 def shell_outline(shell: Shell, h_cut: float) -> tuple[shapes.Outline, np.ndarray]:
-    """The wetted outline of the shell's current shape (units of R_c), and the nodes
-    (σ, x, y) it was made from, on every rank.
+    """The wetted outline of the shell's current shape and its nodes (σ, x, y), every rank.
+
+    Lengths in units of R_c.
     """
     xs = shell.comm.bcast(shell.shape(), root=0)
     return shapes.from_points(xs[:, 1:], h_cut), xs
@@ -29,8 +30,9 @@ def shell_outline(shell: Shell, h_cut: float) -> tuple[shapes.Outline, np.ndarra
 
 def fluid_traction_on_shell(flow: ExteriorFlow, shell: Shell, nodes: np.ndarray,
                             h_cut: float, stress_ratio: float) -> dict:
-    """Set the shell's traction fields from the solved exterior flow; return the nodal
-    tractions (units of τ_w) and their resultant per unit width (units τ_w R_c).
+    """Set the shell's traction fields from the solved exterior flow (pointwise σ n).
+
+    Returns the nodal tractions (units of τ_w) and their resultant per unit width (τ_w R_c).
     """
     sig = flow._stress()
     s, x = nodes[:, 0], nodes[:, 1:]
@@ -76,8 +78,7 @@ def _project_sigma(points: np.ndarray, s: np.ndarray, x: np.ndarray) -> np.ndarr
 
 
 def _cell_lengths(shell: Shell) -> np.ndarray:
-    """Reference length of each cell (∫ dS over it, exact for the discrete ring), per DG0 dof
-    (first component) of the fluid-force space."""
+    """Reference length of each cell, ∫ dS over it, per DG0 dof of the fluid-force space."""
     import ufl
     from dolfinx import fem
 
@@ -98,8 +99,10 @@ def la_insert():
 
 
 def _cell_traction_integrals(shell: Shell) -> np.ndarray:
-    """∫ over each cell of the traction fields as the shell applies them (follower, current
-    configuration), per DG0 block: shape (n_cells_local, 2)."""
+    """∫ over each cell of the traction fields as the shell applies them, per DG0 block.
+
+    Follower loads in the current configuration; shape (n_cells_local, 2).
+    """
     import ufl
     from dolfinx import fem
 
@@ -173,18 +176,15 @@ def conservative_fluid_force(flow: ExteriorFlow, shell: Shell, nodes: np.ndarray
     tiles = []
     for k in range(0, n - 1, 2):
         v0, m, v1 = k, k + 1, k + 2
-        s0, sm, s1 = sig[v0], sig[m], sig[v1]
         # tile boundaries at arc fractions 1/6 and 5/6 of the facet, mapped to σ along the
         # piecewise-linear σ(arc) through the three nodes (the midpoint at arc 1/2)
-        def at(frac):
-            return s0 + (sm - s0) * frac / 0.5 if frac <= 0.5 else sm + (s1 - sm) * (frac - 0.5) / 0.5
-
-        tiles.append((at(0.0), at(1 / 6), v0, 1 / 6))
-        tiles.append((at(1 / 6), at(5 / 6), m, 2 / 3))
-        tiles.append((at(5 / 6), at(1.0), v1, 1 / 6))
+        b = np.interp([0.0, 1 / 6, 5 / 6, 1.0], [0.0, 0.5, 1.0], [sig[v0], sig[m], sig[v1]])
+        tiles.append((b[0], b[1], v0, 1 / 6))
+        tiles.append((b[1], b[2], m, 2 / 3))
+        tiles.append((b[2], b[3], v1, 1 / 6))
     # a vertex shared by two facets has two tiles: its force splits by the tile lengths
     share: dict = {}
-    for a, b, node, w in tiles:
+    for _, _, node, w in tiles:
         share[node] = share.get(node, 0.0) + w
     field = shell.fields["fluid_force"]
     Vf = field.function_space

@@ -1,5 +1,7 @@
-"""Studies: a base scene swept over a grid of values, the scenes run as independent groups of
-MPI ranks (sub-communicators), one row per scene in ``study.csv``.
+"""Studies: a base scene swept over a grid of values.
+
+The scenes run as independent groups of MPI ranks (sub-communicators), one row per scene in
+``study.csv``.
 
 A study file::
 
@@ -202,9 +204,8 @@ def plot_study(out: Path, rows: list[dict], keys: list[str]) -> None:
 
 def _plot_shapes(out: Path, rows: list[dict], key: str) -> None:
     """The scenes' cell shapes overlaid (like the paper's Fig 4b), where they wrote one."""
-    import numpy as np
-
     import matplotlib.pyplot as plt
+    import numpy as np
 
     shapes = [(r, out / r["scene"] / "shape.csv") for r in rows]
     shapes = [(r, f) for r, f in shapes if f.exists() and not r["error"]]

@@ -21,8 +21,10 @@ import numpy as np
 
 @dataclass(frozen=True)
 class RingSizes:
-    """Element sizes in σ: ``coarse`` far away, ``fine`` at the ``points``, growing by the
-    factor ``growth`` from one element to the next; ``zone`` intervals are kept fine whole.
+    """Element sizes in σ.
+
+    ``coarse`` far away, ``fine`` at the ``points``, growing by the factor ``growth`` from
+    one element to the next; ``zone`` intervals are kept fine whole.
     ``breaks`` are σ values that must be nodes (e.g. the edges of a bonded zone).
     """
 

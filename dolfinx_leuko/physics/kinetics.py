@@ -167,8 +167,10 @@ def analytic_fixed_stretch(t, N0, kp, km, Nr, Nl):
 
 
 def limit_step(N, dt, kp, km, Nr, Nl, max_change: float, scale: float) -> float:
-    """The step dt cut so that the change of N over it is at most ``max_change`` × ``scale``
-    (the density scale, e.g. N_b0), estimated from the rate at the start of the step.
+    """The step dt cut so that N changes by at most ``max_change`` × ``scale`` over it.
+
+    ``scale`` is the density scale (e.g. N_b0); the change is estimated from the rate at the
+    start of the step.
     """
     r = np.abs(rate(N, kp, km, Nr, Nl))
     rmax = float(np.max(r)) if np.size(r) else 0.0

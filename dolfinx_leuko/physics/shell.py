@@ -101,12 +101,21 @@ def residual(kin: Kinematics, T, Q, p, tests, B, k0, T_pre, E, n_exp, A0, L0, lo
 
     Args:
         kin: kinematics of (u, ψ).
-        T, Q, p: tension, shear, interior pressure.
+        T: tension.
+        Q: transverse shear (the Kirchhoff multiplier).
+        p: interior pressure (the area multiplier).
         tests: (v_u, v_ψ, v_T, v_Q, v_p[, v_c]) test functions.
+        B: bending stiffness (eq 4).
+        k0: reference curvature.
+        T_pre: prestress tension T0 (eq 5).
+        E: area modulus (eq 5).
+        n_exp: tension exponent n (eq 5), a number.
         load: external load per unit reference length (λ f), a UFL vector, excluding the
             interior pressure (which is p, outward, per unit current length).
         rigid: the rigid-body multiplier c = (c_x, c_y, c_θ) or None.
-        A0, L0: the enclosed area to keep and the reference perimeter.
+        A0: the enclosed area to keep.
+        L0: the reference perimeter.
+        dS: the measure on the reference ring.
         area_on: 1 keeps the area (p its multiplier), 0 frees it (p = 0).
     """
     v_u, v_psi, v_T, v_Q, v_p = tests[:5]

@@ -134,8 +134,9 @@ __all__ = ["analytic_critical_pressure", "critical_pressure", "levy_material", "
 
 
 def _gap(shell: Shell) -> float:
-    """Distance between the two points that approach in the mode-2 buckled ring (at σ = 0, π
-    vertically, σ = ±π/2 horizontally; the smaller one), at mesh nodes (rank 0 → all).
+    """Distance between the two points that approach in the mode-2 buckled ring.
+
+    At σ = 0, π vertically or σ = ±π/2 horizontally (the smaller one), at mesh nodes.
     """
     xs = shell.shape()
     g = None
@@ -150,8 +151,10 @@ def _gap(shell: Shell) -> float:
 
 
 def set_mode2_guess(shell: Shell, amplitude: float) -> None:
-    """u, ψ of the inextensible mode-2 buckle: w = ε cos 2θ, v = −(ε/2) sin 2θ, ψ = (3ε/2)
-    sin 2θ (θ the reference angle, θ = σ − π/2), tension, shear and pressure zero.
+    """Set u, ψ to the inextensible mode-2 buckle of amplitude ε.
+
+    w = ε cos 2θ, v = −(ε/2) sin 2θ, ψ = (3ε/2) sin 2θ (θ = σ − π/2 the reference angle);
+    tension, shear and pressure zero.
     """
     def u_of(x):
         th = np.arctan2(x[1], x[0])

@@ -261,8 +261,9 @@ class Shell:
         return tuple(self._scalar(t) for t in self.forms.d_bond)
 
     def gather(self, name: str) -> tuple[np.ndarray, np.ndarray]:
-        """(σ, values) of an unknown or field, owned dofs of all ranks, sorted by σ (rank 0
-        gets them; other ranks get empty arrays).
+        """(σ, values) of an unknown or field at the owned dofs of all ranks, sorted by σ.
+
+        Rank 0 gets them; the other ranks get empty arrays.
         """
         f = self.fields[name] if name in self.fields else self.w[NAMES.index(name)]
         V = f.function_space
@@ -327,8 +328,9 @@ def dolfinx_version_ok() -> bool:
 
 
 def _cell_table(f: fem.Function) -> list[tuple[float, float, np.ndarray, np.ndarray]]:
-    """Per owned cell: (σ_a, σ_b) of its end points (unwrapped so σ_b > σ_a), the σ of its
-    dofs (unwrapped alike) and their values (n_dofs, bs), gathered on every rank.
+    """Per owned cell, gathered on every rank: its ends, its dofs' σ and their values.
+
+    (σ_a, σ_b) unwrapped so that σ_b > σ_a, the dofs' σ unwrapped alike, values (n_dofs, bs).
     """
     V = f.function_space
     msh = V.mesh
@@ -376,8 +378,9 @@ def _interpolate_cells(table, targets: np.ndarray) -> np.ndarray:
 
 
 def transfer(source: Shell, target: Shell) -> None:
-    """Put the state of ``source`` onto ``target`` (another S-mesh of the same ring), by
-    evaluating each unknown in σ: the edges move, so the refinement follows them.
+    """Put the state of ``source`` onto ``target``, another S-mesh of the same ring.
+
+    Each unknown is evaluated in σ: the edges move, so the refinement follows them.
 
     Lagrange interpolation on the source cells (P2: quadratic, DG1: linear per cell), the
     real-space multipliers copied; the bond and traction fields are the caller's.

@@ -135,7 +135,8 @@ class StationaryFlow:
 
         Args:
             meshed: a :class:`~dolfinx_leuko.geometry.mesher.Meshed`.
-            mu, rho: viscosity and density (in the solver's units).
+            mu: viscosity (in the solver's units).
+            rho: density (in the solver's units).
             dirichlet: facet tag → velocity ``f(x) -> (2, n)`` array, or None for no slip.
         """
         self.destroy()

@@ -101,8 +101,11 @@ def outline_of(scene: Scene, geo: DragShape, mesh: DragMesh, p) -> shapes.Outlin
 
 
 def read_points(path: Path) -> np.ndarray:
-    """Cell outline points (cm) from a CSV: columns ``x_um, y_um`` (a shape table written by
-    the equilibrium or peel scene), ``x, y`` (cm), or the first two columns (cm)."""
+    """Cell outline points (cm) from a CSV file.
+
+    Columns ``x_um, y_um`` (a shape table written by the equilibrium or peel scene),
+    ``x, y`` (cm), or the first two columns (cm).
+    """
     import pandas as pd
 
     head = _header_rows(path)

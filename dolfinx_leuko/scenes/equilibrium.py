@@ -1,5 +1,7 @@
-"""The ``equilibrium`` scene: the t0 state (DESIGN.md §2.6) — the ring adhered by bonds at
-N_b0 over the initial contact length L_c0, in elastic equilibrium under the exterior flow.
+"""The ``equilibrium`` scene: the t0 state of DESIGN.md §2.6.
+
+The ring adhered by bonds at N_b0 over the initial contact length L_c0, in elastic
+equilibrium under the exterior flow.
 
 Shell ↔ exterior flow are iterated to a fixed point on the shape: the flow around the current
 shape gives the fluid traction (:mod:`dolfinx_leuko.coupling`), the shell with the bonds
@@ -21,8 +23,7 @@ from pathlib import Path
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
-from dolfinx_leuko.coupling import (conservative_fluid_force, fluid_traction_on_shell,
-                                    shell_outline)
+from dolfinx_leuko.coupling import conservative_fluid_force, fluid_traction_on_shell, shell_outline
 from dolfinx_leuko.geometry.channel import ChannelSizes
 from dolfinx_leuko.io.tables import provenance, write_csv, write_json, write_resolved
 from dolfinx_leuko.params import ParameterError, quantity
