@@ -105,11 +105,13 @@ class StationaryFlow:
         viscous: ``"laplacian"`` or ``"symmetric"`` (:mod:`dolfinx_leuko.physics.fluid`).
         body_tags: facet tags of the body whose force and torque are wanted.
         newton_pc: ``"stokes"`` (reuse the Stokes factor) or ``"jacobian"``.
+        mumps_icntl: MUMPS controls (e.g. {24: 1}: null-pivot detection).
     """
 
     def __init__(self, comm: MPI.Comm, degree: int = 2, geometry_degree: int = 2,
                  viscous: str = "laplacian", body_tags: dict[str, int] | None = None,
-                 newton_pc: str = "stokes", prefix: str = "flow_"):
+                 newton_pc: str = "stokes", prefix: str = "flow_",
+                 mumps_icntl: dict[int, int] | None = None):
         if degree not in (2, 3):
             raise ValueError(f"velocity degree {degree} not supported (2: P2/P1, 3: P3/P2)")
         if newton_pc not in ("stokes", "jacobian"):
@@ -118,6 +120,7 @@ class StationaryFlow:
         self.degree = degree
         self.newton_pc = newton_pc
         self.prefix = prefix
+        self.mumps_icntl = mumps_icntl
         body_tags = dict(body_tags or {})
         key = (degree, geometry_degree, viscous, tuple(sorted(body_tags.items())))
         t0 = time.perf_counter()
@@ -176,7 +179,8 @@ class StationaryFlow:
         self.P = fem_petsc.assemble_matrix(self.S, bcs=self.bcs)
         self.P.assemble()
         krylov = "gmres" if self.newton_pc == "stokes" else "preonly"
-        self.ksp = direct_solver(self.comm, self.prefix, krylov=krylov, rtol=1e-12)
+        self.ksp = direct_solver(self.comm, self.prefix, krylov=krylov, rtol=1e-12,
+                                 mumps_icntl=self.mumps_icntl)
         self._petsc = [self.P, self.ksp]
         self.setup_seconds = time.perf_counter() - t0
 
