@@ -301,7 +301,8 @@ def test_points_shape_reproduces_the_cap():
 
 
 @pytest.mark.parametrize("sets,words", [
-    (["shape.type=\"circle\"", "shape.center_height=\"3 um\""], ["shape.center_height", "cross the wall"]),
+    (["shape.type=\"circle\"", "shape.center_height=\"3 um\""],
+     ["shape.center_height", "cross the wall"]),
     (["shape.contact_length=\"9 um\""], ["shape.contact_length", "outside the validated range"]),
     (["shape.type=\"circle\"", "shape.center_height=\"27 um\""], ["does not fit in the channel"]),
     (["shape.type=\"ellipse\""], ["shape.aspect"]),

@@ -4,10 +4,9 @@ symmetric viscous form is needed where the boundary moves."""
 from mpi4py import MPI
 from petsc4py import PETSc
 
+import dolfinx.fem.petsc as fem_petsc
 import numpy as np
 import pytest
-
-import dolfinx.fem.petsc as fem_petsc
 import ufl
 from dolfinx import fem
 

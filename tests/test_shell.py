@@ -190,7 +190,7 @@ def test_transfer_between_s_meshes():
     errs = {k: [] for k in exact}
     for n in (32, 64, 128):
         src = uniform_ring(comm, n, 10.0)
-        for k, (i, name) in zip(exact, enumerate(("u", "psi", "T"))):
+        for i, name in enumerate(("u", "psi", "T")):
             f = src.w[i]
             s = src.sigma(f.function_space)
             f.x.array[:] = np.asarray(exact[name](s)).ravel()
