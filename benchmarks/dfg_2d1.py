@@ -149,7 +149,7 @@ def main():
     for k in args.degrees:
         rows = []
         for lev in args.levels:
-            row = median_runs(lambda: solve_dolfinx(lev, k, comm), args.repeat)
+            row = median_runs(lambda lev=lev, k=k: solve_dolfinx(lev, k, comm), args.repeat)
             row.update(errors(row))
             rows.append(row)
             if comm.rank == 0:
@@ -165,7 +165,8 @@ def main():
     if not args.no_peer and comm.rank == 0:
         peer_levels = args.peer_levels or [*args.levels, max(args.levels) + 1]
         for lev in peer_levels:
-            row = median_runs(lambda: solve_freefem(lev), args.repeat) if EDP.exists() else None
+            row = (median_runs(lambda lev=lev: solve_freefem(lev), args.repeat)
+                   if EDP.exists() else None)
             if row is None:
                 break
             row.update(errors(row))
@@ -186,7 +187,8 @@ def main():
            "time_at_target_s": t_ours, "provenance": provenance()}
     cols = ["degree", "level", "ndofs", "drag_coefficient", "lift_coefficient",
             "pressure_difference", "drag_coefficient_error", "lift_coefficient_error",
-            "pressure_difference_error", "drag_coefficient_order", "mesh_s", "compile_s", "assembly_s", "solve_s",
+            "pressure_difference_error", "drag_coefficient_order", "mesh_s", "compile_s",
+            "assembly_s", "solve_s",
             "wall_s"]
     lines = ["| code | " + " | ".join(cols) + " |", "|" + "---|" * (len(cols) + 1)]
     for name, rows in [("dolfinx", results.get(2, [])), ("dolfinx", results.get(3, [])),

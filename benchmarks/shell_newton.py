@@ -63,7 +63,8 @@ def main():
         rows.append(row)
     if comm.rank != 0:
         return
-    lines = ["| cells | Newton its | ms/iteration | assembly ms | solve ms |", "|---|---|---|---|---|"]
+    lines = ["| cells | Newton its | ms/iteration | assembly ms | solve ms |",
+             "|---|---|---|---|---|"]
     lines += [f"| {r['cells']} | {r['iterations']} | {r['ms_per_iteration']:.2f} | "
               f"{r['assembly_ms_per_iteration']:.2f} | {r['solve_ms_per_iteration']:.2f} |"
               for r in rows]

@@ -42,7 +42,7 @@ for lc in contacts:
 if comm.rank == 0:
     print(f"{'L_c':>6s} {'tau_w':>6s} {'F_s (dyn)':>11s} {'T_z (dyn cm)':>13s} "
           f"{'F_s/tau_w':>10s} {'Goldman F':>11s}")
-    for lc, tau, F, T, gF, gT in rows:
+    for lc, tau, F, T, gF, _ in rows:
         print(f"{lc:>6s} {tau:6.1f} {F:11.4e} {T:13.4e} {F / tau:10.4e} {gF:11.4e}")
     # linear Stokes response: F_s/tau_w the same for every tau_w of one shape
     for lc in contacts:

@@ -54,8 +54,10 @@ class InteriorFlow:
                                    mumps_icntl={24: 1})  # the pressure constant: null pivot
 
     def solve(self, meshed: Meshed, velocity) -> dict:
-        """Solve with the membrane velocity ``velocity(x) -> (2, n)`` (units of the shell's
-        velocity scale); returns the force and torque on the membrane about the origin."""
+        """Solve with the membrane velocity ``velocity(x) -> (2, n)``.
+
+        Returns the force and torque on the membrane about the origin.
+        """
         self.flow.set_mesh(meshed, mu=1.0, rho=0.0, dirichlet={MEMBRANE: velocity})
         res = self.flow.solve(context="interior flow", stokes_only=True)
         f = self.flow.body_force([MEMBRANE], (0.0, 0.0))
