@@ -66,6 +66,7 @@ def cmd_run(args) -> int:
     if args.dry_run:
         report = {
             "scene": scene.model_dump(),
+            "resolved": scenes.validate(scene),
             "parameters": scene.physical().values,
             "derived": derived_numbers(scene),
             "runner": scenes.describe(scene.kind),

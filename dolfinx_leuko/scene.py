@@ -76,6 +76,15 @@ def to_toml(data: dict[str, Any]) -> str:
     return "\n".join(out) + "\n"
 
 
+def describe_error(e: Exception, source: str = "") -> str:
+    """One line for a validation error (pydantic's are several lines)."""
+    if isinstance(e, ValidationError):
+        msg = "; ".join(f"{'.'.join(map(str, err['loc']))}: {err['msg']}" for err in e.errors())
+    else:
+        msg = str(e)
+    return f"{source}: {msg}" if source else msg
+
+
 def parse_value(text: str) -> Any:
     """A ``--set`` value: a TOML literal if it reads as one (1e-9, true, [3, 6]), else a string."""
     try:

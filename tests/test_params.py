@@ -99,3 +99,22 @@ def test_cli_errors_are_one_line():
     assert "bending_stiffness = -3 erg is outside the validated range" in r.stderr
     r = run_cli("run", "no-such-scene.toml")
     assert r.returncode == 2 and "scene file not found" in r.stderr
+
+
+@pytest.mark.parametrize("args,words", [
+    (["scenes/peel.toml", "--set", "load.pul=3"], "pul: Extra inputs are not permitted"),
+    (["--set", "mesh.level=9"], "level: Input should be less than or equal to 6"),
+    (["scenes/equilibrium.toml", "--set", 'mesh.h_cut="1 nm"'], "mesh.h_cut = 1e-07 cm"),
+    (["scenes/equilibrium.toml"], None),
+])
+def test_dry_run_validates_the_kind_tables(args, words, repo):
+    import os
+
+    r = subprocess.run([sys.executable, "-m", "dolfinx_leuko", "run", "--dry-run", *args],
+                       capture_output=True, text=True, cwd=repo, env=dict(os.environ))
+    if words is None:
+        assert r.returncode == 0, r.stderr
+        return
+    assert r.returncode == 2
+    lines = [x for x in r.stderr.splitlines() if x.strip()]
+    assert len(lines) == 1 and words in lines[0], r.stderr

@@ -23,6 +23,14 @@ def describe(kind: str) -> str:
     return RUNNERS.get(kind, "not available in this version")
 
 
+def validate(scene: Scene) -> dict:
+    """Check the kind's own tables (``--dry-run``); returns them resolved (defaults in)."""
+    if scene.kind not in RUNNERS:
+        return {}
+    module = importlib.import_module(RUNNERS[scene.kind])
+    return module.validate(scene) if hasattr(module, "validate") else {}
+
+
 def run(scene: Scene, out: Path, comm) -> dict:
     """Run a validated scene; returns its summary."""
     if scene.kind not in RUNNERS:

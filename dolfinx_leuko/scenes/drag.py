@@ -29,7 +29,7 @@ from dolfinx_leuko.io import plots
 from dolfinx_leuko.io.tables import provenance, write_csv, write_json, write_resolved
 from dolfinx_leuko.params import ParameterError, quantity
 from dolfinx_leuko.problems.exterior_flow import ExteriorFlow
-from dolfinx_leuko.scene import Scene, SceneError
+from dolfinx_leuko.scene import Scene, SceneError, describe_error
 
 
 class DragShape(BaseModel):
@@ -132,6 +132,21 @@ def _header_rows(path: Path) -> int:
     return 0
 
 
+def validate(scene: Scene) -> dict:
+    """The ``[shape]`` and ``[mesh]`` tables resolved, and the outline built (SceneError)."""
+    try:
+        geo = DragShape.model_validate(scene.shape)
+        mesh = DragMesh.model_validate(scene.mesh)
+        outline_of(scene, geo, mesh, scene.physical())
+    except ParameterError as e:
+        raise SceneError(str(e)) from None
+    except SceneError:
+        raise
+    except Exception as e:
+        raise SceneError(describe_error(e, scene.source)) from None
+    return {"shape": geo.model_dump(), "mesh": mesh.model_dump()}
+
+
 def run(scene: Scene, out: Path, comm) -> dict:
     """Solve the exterior flow around the scene's cell and write the outputs to ``out``."""
     t_start = time.perf_counter()
@@ -139,7 +154,7 @@ def run(scene: Scene, out: Path, comm) -> dict:
         geo = DragShape.model_validate(scene.shape)
         resol = DragMesh.model_validate(scene.mesh)
     except Exception as e:
-        raise SceneError(f"{scene.source}: {e}") from None
+        raise SceneError(describe_error(e, scene.source)) from None
     p = scene.physical()
     try:
         outline = outline_of(scene, geo, resol, p)

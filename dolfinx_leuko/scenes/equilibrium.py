@@ -31,7 +31,7 @@ from dolfinx_leuko.physics.kinetics import equilibrium_bond_density
 from dolfinx_leuko.problems.adhered_ring import AdhesionSetup, bond_profile, solve_adhered_ring
 from dolfinx_leuko.problems.exterior_flow import ExteriorFlow
 from dolfinx_leuko.problems.shell import ShellMaterial
-from dolfinx_leuko.scene import Scene, SceneError
+from dolfinx_leuko.scene import Scene, SceneError, describe_error
 from dolfinx_leuko.solvers import SolverError
 
 
@@ -194,21 +194,37 @@ def summarize(p, out: dict) -> dict:
     }
 
 
+def validate(scene: Scene) -> dict:
+    """The equilibrium tables resolved and range-checked (SceneError naming the key)."""
+    try:
+        tab = EquilibriumTables.model_validate({**scene.shape, **scene.mesh, **scene.solver})
+    except Exception as e:
+        raise SceneError(describe_error(e, scene.source)) from None
+    _lengths(tab, scene.physical())
+    return tab.model_dump()
+
+
+def _lengths(tab: EquilibriumTables, p) -> tuple[float, float, float]:
+    """(L_c0, edge size, h_cut) in cm, range-checked."""
+    try:
+        lc = tab.contact_length if tab.contact_length is not None else p.initial_contact_length
+        return (quantity("shape.contact_length", lc, "cm", 2e-5, 1.8 * p.cell_radius),
+                quantity("mesh.edge", tab.edge, "cm", 1e-7, 1e-5),
+                quantity("mesh.h_cut", tab.h_cut, "cm", 2 * p.bond_length,
+                         0.1 * p.cell_radius))
+    except ParameterError as e:
+        raise SceneError(str(e)) from None
+
+
 def run(scene: Scene, out_dir: Path, comm) -> dict:
     """Run an equilibrium scene: summary, shape, bond and traction tables, plot."""
     t0 = time.perf_counter()
     try:
         tab = EquilibriumTables.model_validate({**scene.shape, **scene.mesh, **scene.solver})
     except Exception as e:
-        raise SceneError(f"{scene.source}: {e}") from None
+        raise SceneError(describe_error(e, scene.source)) from None
     p = scene.physical()
-    try:
-        lc = tab.contact_length if tab.contact_length is not None else p.initial_contact_length
-        lc = quantity("shape.contact_length", lc, "cm", 2e-5, 1.8 * p.cell_radius)
-        edge = quantity("mesh.edge", tab.edge, "cm", 1e-7, 1e-5)
-        h_cut = quantity("mesh.h_cut", tab.h_cut, "cm", 2 * p.bond_length, 0.1 * p.cell_radius)
-    except ParameterError as e:
-        raise SceneError(str(e)) from None
+    lc, edge, h_cut = _lengths(tab, p)
 
     def log(h):
         if comm.rank == 0:

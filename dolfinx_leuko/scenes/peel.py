@@ -31,7 +31,7 @@ from dolfinx_leuko.params import ParameterError, quantity
 from dolfinx_leuko.physics import kinetics as kin
 from dolfinx_leuko.problems.adhered_ring import AdhesionSetup, solve_adhered_ring
 from dolfinx_leuko.problems.shell import ShellMaterial
-from dolfinx_leuko.scene import Scene, SceneError
+from dolfinx_leuko.scene import Scene, SceneError, describe_error
 from dolfinx_leuko.solvers import SolverError
 
 
@@ -161,6 +161,15 @@ def _max():
     return MPI.MAX
 
 
+def validate(scene: Scene) -> dict:
+    """The peel tables resolved (SceneError naming the key)."""
+    try:
+        return PeelTables.model_validate({**scene.shape, **scene.load, **scene.mesh,
+                                          **scene.time, **scene.solver}).model_dump()
+    except Exception as e:
+        raise SceneError(describe_error(e, scene.source)) from None
+
+
 def run(scene: Scene, out: Path, comm) -> dict:
     """Run a peel scene and write N_b(S, t), Y(X, t), P_c(t), V_p(t) and the summary."""
     t0 = time.perf_counter()
@@ -168,7 +177,7 @@ def run(scene: Scene, out: Path, comm) -> dict:
         tables = PeelTables.model_validate({**scene.shape, **scene.load, **scene.mesh,
                                             **scene.time, **scene.solver})
     except Exception as e:
-        raise SceneError(f"{scene.source}: {e}") from None
+        raise SceneError(describe_error(e, scene.source)) from None
     p = scene.physical()
     try:
         lc = (tables.contact_length if tables.contact_length is not None
