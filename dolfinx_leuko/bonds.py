@@ -17,6 +17,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from mpi4py import MPI
+
 import numpy as np
 from dolfinx import fem
 
@@ -121,7 +123,7 @@ class BondState:
         lim = max_change * np.maximum(N, 10 * self.N_c) / np.maximum(r, 1e-300)
         lim = np.minimum(lim, max_change * scale / np.maximum(r, 1e-300))
         local = float(lim.min()) if lim.size else dt
-        return min(dt, self.shell.comm.allreduce(local, op=_min()))
+        return min(dt, self.shell.comm.allreduce(local, op=MPI.MIN))
 
     # -- the edge ------------------------------------------------------------------------
     def profile(self) -> tuple[np.ndarray, np.ndarray]:
@@ -186,8 +188,3 @@ class BondState:
         uniq, inv = np.unique(key, return_inverse=True)
         return uniq, np.bincount(inv, weights=v) / np.bincount(inv)
 
-
-def _min():
-    from mpi4py import MPI
-
-    return MPI.MIN

@@ -77,15 +77,28 @@ def _project_sigma(points: np.ndarray, s: np.ndarray, x: np.ndarray) -> np.ndarr
     return (out + np.pi) % (2 * np.pi) - np.pi
 
 
+def _shell_form(shell: Shell, key: str, build):
+    """A form on the shell's own functions, compiled once per shell.
+
+    It serves every iteration: the functions it reads are updated in place.
+    """
+    cache = shell.__dict__.setdefault("_coupling_forms", {})
+    if key not in cache:
+        cache[key] = build()
+    return cache[key]
+
+
 def _cell_lengths(shell: Shell) -> np.ndarray:
     """Reference length of each cell, ∫ dS over it, per DG0 dof of the fluid-force space."""
     import ufl
     from dolfinx import fem
 
-    V0 = fem.functionspace(shell.ring.mesh, ("DG", 0))
-    v = ufl.TestFunction(V0)
-    dS = ufl.Measure("dx", domain=shell.ring.mesh, metadata={"quadrature_degree": 4})
-    b = fem.assemble_vector(fem.form(v * dS))
+    def build():
+        v = ufl.TestFunction(fem.functionspace(shell.ring.mesh, ("DG", 0)))
+        dS = ufl.Measure("dx", domain=shell.ring.mesh, metadata={"quadrature_degree": 4})
+        return fem.form(v * dS)
+
+    b = fem.assemble_vector(_shell_form(shell, "cell_lengths", build))
     b.scatter_reverse(la_insert())
     # the blocked DG0 vector space and the scalar DG0 space number cells alike
     return b.array
@@ -108,12 +121,14 @@ def _cell_traction_integrals(shell: Shell) -> np.ndarray:
 
     from dolfinx_leuko.physics import shell as phys
 
-    V = shell.fields["fluid_force"].function_space
-    v = ufl.TestFunction(V)
-    kin = phys.Kinematics(shell.ring.mesh, shell.w[0], shell.w[1])
-    t = phys.surface_traction(kin, shell.fields["traction_n"], shell.fields["traction_t"])
-    dS = ufl.Measure("dx", domain=shell.ring.mesh, metadata={"quadrature_degree": 6})
-    b = fem.assemble_vector(fem.form(ufl.inner(t, v) * dS))
+    def build():
+        v = ufl.TestFunction(shell.fields["fluid_force"].function_space)
+        kin = phys.Kinematics(shell.ring.mesh, shell.w[0], shell.w[1])
+        t = phys.surface_traction(kin, shell.fields["traction_n"], shell.fields["traction_t"])
+        dS = ufl.Measure("dx", domain=shell.ring.mesh, metadata={"quadrature_degree": 6})
+        return fem.form(ufl.inner(t, v) * dS)
+
+    b = fem.assemble_vector(_shell_form(shell, "cell_tractions", build))
     b.scatter_reverse(la_insert())
     return b.array.reshape(-1, 2)
 

@@ -22,6 +22,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from mpi4py import MPI
+
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
@@ -102,7 +104,7 @@ def simulate(comm, p, zone_length: float, pull: float, edge: float, t_end: float
                                                 s[(s >= zone[0]) & (s <= zone[1])])))
         f = setup.bond_stiffness * np.abs(xi) * (bonds.N.x.array > bonds.N_c)
         h.max_bond_force.append(shell.comm.allreduce(float(f.max(initial=0.0)),
-                                                     op=_max()))
+                                                     op=MPI.MAX))
         return s, N
 
     s0, N0 = record(with_speed=False)
@@ -153,12 +155,6 @@ def simulate(comm, p, zone_length: float, pull: float, edge: float, t_end: float
             break
     shell.destroy()
     return h
-
-
-def _max():
-    from mpi4py import MPI
-
-    return MPI.MAX
 
 
 def validate(scene: Scene) -> dict:
