@@ -7,7 +7,7 @@ problem solved by FreeFEM++ (``benchmarks/dfg_2d1.edp``, P2/P1) in the same run.
 of ``--repeat`` runs), a work-precision plot (c_D error against wall time) and, with ``--json``,
 the machine-readable results. Reference values: DESIGN.md §5.
 
-    ./leuko bench dfg-2d1 [--levels 0 1 2 3] [--degrees 2 3] [--repeat 3] [--json FILE]
+    ./leuko bench dfg-2d1 [--levels 0 1 2 3 4] [--degrees 2 3] [--repeat 3] [--json FILE]
 """
 
 from __future__ import annotations
@@ -129,11 +129,11 @@ def time_at_error(levels: list[dict], target: float) -> float | None:
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--levels", type=int, nargs="+", default=[0, 1, 2, 3])
+    ap.add_argument("--levels", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     ap.add_argument("--degrees", type=int, nargs="+", default=[2, 3])
     ap.add_argument("--peer-levels", type=int, nargs="+", default=None,
-                    help="FreeFEM levels (default: --levels plus one more; its meshes are "
-                         "coarser at equal level)")
+                    help="FreeFEM levels (default: --levels; its meshes are coarser at "
+                         "equal level)")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--target", type=float, default=1e-4, help="c_D error for the time ratio")
     ap.add_argument("--no-peer", action="store_true", help="skip FreeFEM++")
@@ -163,7 +163,7 @@ def main():
                 row[f"{k}_order"] = math.log2(e0 / e1) if e0 > 0 and e1 > 0 else None
     peer = []
     if not args.no_peer and comm.rank == 0:
-        peer_levels = args.peer_levels or [*args.levels, max(args.levels) + 1]
+        peer_levels = args.peer_levels or list(args.levels)
         for lev in peer_levels:
             row = (median_runs(lambda lev=lev: solve_freefem(lev), args.repeat)
                    if EDP.exists() else None)
