@@ -108,26 +108,36 @@ class BondState:
         self.N.x.scatter_forward()
         return dNdt
 
-    def max_step(self, dt: float, max_change: float) -> float:
+    def max_step(self, dt: float, max_change: float,
+                 max_log_change: float | None = None) -> float:
         """The step ``dt`` limited by the change of N_b.
 
-        At most ``max_change`` N_b0 over the step, and a relative change limited where N_b is
-        small, so that the approach to N_bc stays resolved.
+        At most ``max_change`` N_b0 over the step anywhere, and where bonds decay, at most
+        ``max_log_change`` in ln N_b (default ``max_change``) down to 10 N_bc, so that the
+        approach to N_bc stays resolved. Formation from nothing is limited by the first
+        rule only.
         """
         xi, _ = self.stretch()
         kp, km = self.rates(xi)
         Nr, Nl = self.densities()
         N = self.N.x.array
-        r = np.abs(kin.rate(N, kp, km, Nr, Nl))
+        r = kin.rate(N, kp, km, Nr, Nl)
         scale = self.data.initial * self.R**2
-        lim = max_change * np.maximum(N, 10 * self.N_c) / np.maximum(r, 1e-300)
-        lim = np.minimum(lim, max_change * scale / np.maximum(r, 1e-300))
+        mag = np.maximum(np.abs(r), 1e-300)
+        lim = max_change * scale / mag
+        rel = (max_change if max_log_change is None else max_log_change) * np.maximum(
+            N, 10.0 * self.N_c) / mag
+        lim = np.where(r < 0, np.minimum(lim, rel), lim)
         local = float(lim.min()) if lim.size else dt
         return min(dt, self.shell.comm.allreduce(local, op=MPI.MIN))
 
     # -- the edge ------------------------------------------------------------------------
     def profile(self) -> tuple[np.ndarray, np.ndarray]:
-        """(σ, N_b) of all bond dofs (duplicates at cell ends averaged), sorted, every rank."""
+        """(σ, N_b) of all bond dofs, sorted, every rank.
+
+        At a cell end the two DG1 values differ only where a bonded zone ends; the larger,
+        the bonded side's, is taken (an average would halve N at the zone's end).
+        """
         comm = self.shell.comm
         n = self.N.function_space.dofmap.index_map.size_local
         parts = comm.allgather((self.sigma[:n], self.N.x.array[:n]))
@@ -135,8 +145,26 @@ class BondState:
         v = np.concatenate([b for _, b in parts])
         key = np.round(s, 12)
         uniq, inv = np.unique(key, return_inverse=True)
-        vals = np.bincount(inv, weights=v) / np.bincount(inv)
+        vals = np.full(len(uniq), -np.inf)
+        np.maximum.at(vals, inv, v)
         return uniq, vals
+
+    def form_under_membrane(self, N_old: np.ndarray) -> None:
+        """Anchors after a kinetics step: new bonds attach to the wall under the membrane.
+
+        Where N grew, the anchor becomes the bond-weighted mean of the old anchor and the
+        wall point under the current membrane position; where there are no bonds, the anchor
+        waits under the membrane (so that formation is measured from there).
+        """
+        x = self.positions()
+        below = np.column_stack([x[:, 0], np.zeros(len(x))])
+        a = self.anchor.x.array.reshape(-1, 2)
+        N = self.N.x.array
+        w_old = np.where(N > 0, np.minimum(N_old, N) / np.maximum(N, 1e-300), 0.0)
+        a[:] = w_old[:, None] * a + (1.0 - w_old)[:, None] * below
+        empty = N <= 0.0
+        a[empty] = below[empty]
+        self.anchor.x.scatter_forward()
 
     def trailing_edge(self, zone: tuple[float, float]) -> float | None:
         """P_c, the σ where N_b rises through N_bc, from the zone's trailing end inward.

@@ -188,11 +188,14 @@ def newton(residual: fem.Form, jacobian: fem.Form, u: fem.Function, bcs: list,
 def newton_block(residuals: list, jacobians: list[list], functions: list[fem.Function],
                  ksp: PETSc.KSP, rtol: float = 1e-10, atol: float = 1e-12, max_it: int = 25,
                  context: str = "", max_step: float | None = None,
-                 stol: float = 1e-13) -> NewtonResult:
+                 stol: float = 1e-13, extra=None) -> NewtonResult:
     """Newton's method for a block system F_i(u_0, ..., u_m) = 0 (no Dirichlet conditions).
 
     The blocks are assembled into one monolithic PETSc matrix (MUMPS copes with the zero
-    diagonal blocks of the multipliers). Convergence as in :func:`_newton_loop`.
+    diagonal blocks of the multipliers). ``extra``, if given, adds terms that are not UFL
+    forms (a condensed operator): ``extra.add_residual(b)`` and ``extra.add_jacobian(A)``
+    act on the assembled monolithic vector and matrix. Convergence as in
+    :func:`_newton_loop`.
     """
     from dolfinx.cpp.la.petsc import get_local_vectors
 
@@ -207,12 +210,16 @@ def newton_block(residuals: list, jacobians: list[list], functions: list[fem.Fun
         with b.localForm() as bl:
             bl.set(0.0)
         fem_petsc.assemble_vector_block(b, residuals, jacobians, bcs=[])
+        if extra is not None:
+            extra.add_residual(b)
         b.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
 
     def assemble_jacobian():
         A.zeroEntries()
         fem_petsc.assemble_matrix_block(A, jacobians, bcs=[])
         A.assemble()
+        if extra is not None:
+            extra.add_jacobian(A)
 
     def update(d):
         xmax = 0.0

@@ -38,6 +38,7 @@ class AdhesionSetup:
     growth: float = 1.15
     anchor_stretch: float = 1.0  # anchors at x = λ σ (set by solve_adhered_ring)
     fine_zone: bool = False  # the whole zone at the fine size (a peeling front crosses it)
+    fine_margin: float = 0.0  # with fine_zone: fine elements this far beyond the zone's ends
 
     @classmethod
     def from_parameters(cls, p, zone_length_cm: float, **kw) -> AdhesionSetup:
@@ -53,9 +54,12 @@ class AdhesionSetup:
     def sizes(self) -> RingSizes:
         """Fine at the two zone edges, growing away; the edges are nodes."""
         e = 0.5 * self.zone_length
-        return RingSizes(coarse=self.coarse, fine=self.fine, points=(-e, e),
+        m = e + self.fine_margin
+        pts = (-e, e) if not (self.fine_zone and self.fine_margin > 0) else (-m, -e, e, m)
+        return RingSizes(coarse=self.coarse, fine=self.fine, points=pts,
                          growth=self.growth, breaks=(-e, e),
-                         zones=((-e, e),) if self.fine_zone else ())
+                         zones=((-e - self.fine_margin, e + self.fine_margin),)
+                         if self.fine_zone else ())
 
 
 def bond_zone_fields(shell: Shell, setup: AdhesionSetup, fraction: float = 1.0,
@@ -128,23 +132,19 @@ def solve_adhered_ring(comm, material: ShellMaterial, area: float, setup: Adhesi
     for target in ramp:
         step = target
         cuts = 0
-        while True:
+        while done < target:
             snap = shell.snapshot()
             bond_zone_fields(shell, setup, step, setup.anchor_stretch)
             try:
                 shell.solve(context=f"{context}, bonds at {step:.3g} of full", max_it=40)
                 done = step
-                break
+                step = target
             except SolverError:
                 shell.restore(snap)
                 cuts += 1
-                if cuts > 8:
+                if cuts > 12:
                     raise
                 step = math.sqrt(max(done, 1e-9) * step)
-        if done < target:
-            # reached an intermediate value: go on to the target
-            bond_zone_fields(shell, setup, target, setup.anchor_stretch)
-            shell.solve(context=f"{context}, bonds at {target:.3g} of full", max_it=40)
     # then the load, in steps
     for f in (0.25, 0.5, 0.75, 1.0):
         c["body"].value[:] = np.asarray(setup.body_load) * f

@@ -185,9 +185,11 @@ class Shell:
         self.fields["repulsion_mask"].x.array[:] = 1.0
         # anchors far below the ring where there are no bonds (the spring law needs x != a)
         self.fields["anchor"].interpolate(lambda x: np.vstack([x[0], x[1] - 1.0]))
-        # QAMD ordering: the real-space multipliers make dense rows (halves the solve time)
-        self.ksp = direct_solver(comm, prefix, mumps_icntl={7: 6})
+        # QAMD ordering: the real-space multipliers make dense rows (halves the solve time);
+        # workspace +200 %: the condensed interior operator adds a dense block (pivoting fill)
+        self.ksp = direct_solver(comm, prefix, mumps_icntl={7: 6, 14: 200})
         self.last: NewtonResult | None = None
+        self.coupling = None  # a condensed operator added to the u equations (interior flow)
 
     # -- parameters ------------------------------------------------------------------------
     def set_material(self, m: ShellMaterial) -> None:
@@ -222,7 +224,8 @@ class Shell:
               max_it: int = 30, max_step: float | None = None) -> NewtonResult:
         """Newton on the block system; raises SolverError with the residual history."""
         self.last = newton_block(self.F, self.J, self.w, self.ksp, rtol=rtol, atol=atol,
-                                 max_it=max_it, context=context, max_step=max_step)
+                                 max_it=max_it, context=context, max_step=max_step,
+                                 extra=self.coupling)
         return self.last
 
     def snapshot(self) -> list[np.ndarray]:
@@ -278,6 +281,33 @@ class Shell:
         vals = np.concatenate([b for _, b in allv])
         order = np.lexsort((np.arange(len(s)), s))
         return s[order], vals[order]
+
+    def u_dof_table(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The displacement dofs of all ranks, sorted by σ, on every rank.
+
+        Returns σ (n,), whether each is a mesh vertex (n,), and the global indices of its
+        x and y components in the monolithic block layout of :func:`newton_block` (n, 2).
+        """
+        import dolfinx.fem.petsc as fem_petsc
+
+        V = self.spaces[0]
+        n = V.dofmap.index_map.size_local
+        b = fem_petsc.create_vector_block(self.F)
+        start = b.getOwnershipRange()[0]
+        b.destroy()
+        s = self.sigma(V)[:n]
+        geo = self.ring.mesh.geometry
+        im = self.ring.mesh.topology.index_map(1)
+        nc = im.size_local + im.num_ghosts
+        vert = np.unique(np.round(sigma_of(geo.x[geo.dofmap[:nc, :2].ravel(), :2]), 11))
+        is_v = np.isin(np.round(s, 11), vert)
+        gi = start + np.column_stack([2 * np.arange(n), 2 * np.arange(n) + 1])
+        parts = self.comm.allgather((s, is_v, gi))
+        s = np.concatenate([a for a, _, _ in parts])
+        is_v = np.concatenate([b_ for _, b_, _ in parts])
+        gi = np.concatenate([c for _, _, c in parts])
+        order = np.argsort(s)
+        return s[order], is_v[order], gi[order]
 
     def shape(self) -> np.ndarray:
         """Current positions x(σ) at the P2 nodes, sorted by σ (rank 0)."""

@@ -50,14 +50,19 @@ class EquilibriumTables(BaseModel):
 
 def solve_equilibrium(comm, p, contact_length: float, level: int = 1, edge: float = 2e-6,
                       h_cut: float = 1e-5, tol: float = 1e-7, relax: float = 0.7,
-                      max_iterations: int = 60, log=None) -> dict:
-    """The t0 equilibrium (lengths in cm); returns the state and the diagnostics."""
+                      max_iterations: int = 60, log=None, margin: float | None = None) -> dict:
+    """The t0 equilibrium (lengths in cm); returns the state and the diagnostics.
+
+    ``margin`` (cm): fine shell elements over the whole zone and this far beyond its ends
+    (for a contact whose edges move later); by default fine only at the edges.
+    """
     R, B = p.cell_radius, p.bending_stiffness
     A0 = p.reference_area / R**2
     lam0 = math.sqrt(A0 / math.pi)
     # the bonded material zone, whose current length is L_c0 on the pre-compressed circle
     setup = AdhesionSetup.from_parameters(p, contact_length / lam0, fine=edge / R,
-                                          body_load=(0.0, 0.0))
+                                          body_load=(0.0, 0.0), fine_zone=margin is not None,
+                                          fine_margin=(margin or 0.0) / R)
     material = ShellMaterial.from_parameters(p)
     shell = solve_adhered_ring(comm, material, A0, setup, context="equilibrium: bonds")
     hc = h_cut / R

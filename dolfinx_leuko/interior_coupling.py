@@ -1,0 +1,211 @@
+"""Shell ↔ interior flow, strongly coupled through the condensed interior operator.
+
+Over a time step Δt (backward Euler) the membrane moves from x(tⁿ) to x(tⁿ⁺¹) and the
+cytoplasm at its boundary nodes takes the membrane's velocity v_b = P (uⁿ⁺¹ − uⁿ)/Δt, with P
+the Lagrange interpolation of the shell's P2 displacement at the interior nodes' material
+points σ. The interior acts on the membrane with the nodal forces −D v_b
+(:mod:`dolfinx_leuko.problems.interior_operator`), handed back conservatively by Pᵀ. So the
+shell's u equations get the term
+
+    Pᵀ D P (uⁿ⁺¹ − uⁿ)/Δt,
+
+a constant matrix within the step, added to the residual and to the Jacobian of the shell's
+Newton solve: one monolithic Newton solve per step, no fixed-point iteration between the
+shell and the cytoplasm (a Dirichlet–Neumann iteration diverges for μ_c/(stiffness Δt) ≫ 1).
+D is computed on the interior mesh at tⁿ (the geometry lagged by one step: first order, like
+the time discretisation). Nondimensional: time in units of μ_c R_c³/B, so that the term has
+the shell's force units.
+
+The interior lives on rank 0; its operator is broadcast and each rank inserts its own rows.
+"""
+
+from __future__ import annotations
+
+import math
+
+from petsc4py import PETSc
+
+import numpy as np
+
+from dolfinx_leuko.geometry.ring import position
+from dolfinx_leuko.problems.interior_operator import InteriorOperator
+from dolfinx_leuko.problems.shell import Shell
+
+
+class RingInterpolation:
+    """Lagrange interpolation of a P2 field on the ring at any σ, from its sorted dofs."""
+
+    def __init__(self, sigma: np.ndarray, is_vertex: np.ndarray):
+        self.sigma = sigma
+        v = np.flatnonzero(is_vertex)
+        n = len(sigma)
+        # cells (v_k, m_k, v_k+1) in σ order; the ring closes over σ = ±π
+        self.cells = np.column_stack([v, (v + 1) % n, np.roll(v, -1)])
+        self.start = sigma[v]
+
+    def weights(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(dof indices (q, 3), weights (q, 3)) of the values at σ = s."""
+        s = (np.asarray(s, dtype=float) + math.pi) % (2 * math.pi) - math.pi
+        k = np.searchsorted(self.start, s, side="right") - 1  # −1: the closing cell
+        idx = self.cells[k]
+        nodes = self.sigma[idx].copy()
+        nodes[nodes < nodes[:, :1] - 1e-12] += 2 * math.pi  # unwrap the closing cell
+        q = np.where(s[:] < nodes[:, 0] - 1e-12, s + 2 * math.pi, s)
+        w = np.ones_like(nodes)
+        for j in range(3):
+            for m in range(3):
+                if m != j:
+                    w[:, j] *= (q - nodes[:, m]) / (nodes[:, j] - nodes[:, m])
+        return idx, w
+
+    def evaluate(self, values: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """The field (values at the sorted dofs, (n, bs)) at σ = s."""
+        idx, w = self.weights(s)
+        return np.einsum("qj,qjc->qc", w, values[idx])
+
+
+class ViscousCoupling:
+    """The term Pᵀ D P (u − uⁿ)/Δt in the shell's u equations (collective)."""
+
+    def __init__(self, shell: Shell, interior: InteriorOperator | None):
+        self.shell = shell
+        self.comm = shell.comm
+        self.interior = interior if self.comm.rank == 0 else None
+        self.K: PETSc.Mat | None = None
+        self._z: PETSc.Vec | None = None
+        self.dt = None
+        self._table()
+
+    def _table(self) -> None:
+        s, is_v, gi = self.shell.u_dof_table()
+        self.sigma, self.global_index = s, gi
+        self.interp = RingInterpolation(s, is_v)
+
+    def displacement(self) -> np.ndarray:
+        """u at the sorted dofs (n, 2), rank 0 (empty elsewhere)."""
+        return self.shell.gather("u")[1]
+
+    def positions(self, u: np.ndarray):
+        """x(σ) = X(σ) + u(σ) as a function of σ (rank 0)."""
+        return lambda s: position(s) + self.interp.evaluate(u, s)
+
+    # -- per step ---------------------------------------------------------------------------
+    def begin_step(self, dt: float, outline_points: int | None = None) -> dict:
+        """Freeze uⁿ, move (or remesh) the interior to x(tⁿ), build Pᵀ D P/Δt.
+
+        Returns what the interior did (remeshed, quality, size of D).
+        """
+        shell = self.shell
+        self.dt = dt
+        self.u_prev = shell.w[0].x.array.copy()
+        info = None
+        payload = None
+        u = self.displacement()  # collective
+        self._prev_sorted = u
+        if self.comm.rank == 0:
+            x_of = self.positions(u)
+            op = self.interior
+            remeshed = False
+            if op.msh is None or op.move(x_of) < op.min_quality:
+                self._remesh(u)
+                remeshed = True
+            cond = op.condensed()
+            idx, w = self.interp.weights(cond.sigma)
+            # P: (2 n_b) × (2 m) on the shell dofs it touches
+            used, inv = np.unique(idx.ravel(), return_inverse=True)
+            inv = inv.reshape(idx.shape)
+            nb, m = len(cond.sigma), len(used)
+            P = np.zeros((2 * nb, 2 * m))
+            for j in range(3):
+                for c in range(2):
+                    P[2 * np.arange(nb) + c, 2 * inv[:, j] + c] += w[:, j]
+            Kc = P.T @ cond.matrix @ P
+            cols = self.global_index[used].ravel()
+            self._P, self._used, self._cond = P, used, cond
+            payload = (cols, Kc)
+            info = {"remeshed": remeshed, "quality": op.quality, "boundary_nodes": nb,
+                    "coupled_dofs": 2 * m, "remeshes": op.remeshes}
+        cols, Kc = self.comm.bcast(payload, root=0)
+        self._build_matrix(cols, Kc / dt)
+        return self.comm.bcast(info, root=0)
+
+    def _remesh(self, u: np.ndarray) -> None:
+        """A new interior mesh from the current shape: vertices evenly spaced in arc length."""
+        op = self.interior
+        s = self.sigma
+        x = position(s) + u
+        seg = np.hypot(*(np.roll(x, -1, axis=0) - x).T)
+        arc = np.concatenate([[0.0], np.cumsum(seg)])
+        n = max(16, int(round(arc[-1] / op.size)))
+        target = np.linspace(0.0, arc[-1], n, endpoint=False)
+        s_closed = np.concatenate([s, [s[0] + 2 * math.pi]])
+        sv = np.interp(target, arc, s_closed)
+        sv = (sv + math.pi) % (2 * math.pi) - math.pi
+        sv = np.sort(sv)
+        op.build(sv, self.positions(u)(sv))
+
+    def _build_matrix(self, cols: np.ndarray, Kc: np.ndarray) -> None:
+        """Each rank's rows of the dense coupled block as a PETSc AIJ matrix."""
+        import dolfinx.fem.petsc as fem_petsc
+
+        if self._z is None:
+            self._z = fem_petsc.create_vector_block(self.shell.F)
+        z = self._z
+        lo, hi = z.getOwnershipRange()
+        n_local, n_global = z.getLocalSize(), z.getSize()
+        mine = np.flatnonzero((cols >= lo) & (cols < hi))
+        order = np.argsort(cols)
+        indptr = np.zeros(n_local + 1, dtype=PETSc.IntType)
+        counts = np.zeros(n_local, dtype=PETSc.IntType)
+        counts[cols[mine] - lo] = len(cols)
+        indptr[1:] = np.cumsum(counts)
+        indices = np.zeros(indptr[-1], dtype=PETSc.IntType)
+        data = np.zeros(indptr[-1])
+        for r in mine:
+            row = cols[r] - lo
+            indices[indptr[row]:indptr[row + 1]] = cols[order]
+            data[indptr[row]:indptr[row + 1]] = Kc[r, order]
+        if self.K is not None:
+            self.K.destroy()
+        self.K = PETSc.Mat().createAIJ(((n_local, n_global), (n_local, n_global)),
+                                       csr=(indptr, indices, data), comm=self.comm)
+        self.K.assemble()
+
+    # -- the hooks of newton_block ----------------------------------------------------------
+    def add_residual(self, b: PETSc.Vec) -> None:
+        """b += K (u − uⁿ)."""
+        z = self._z
+        arr = z.getArray()
+        arr[:] = 0.0
+        n = 2 * self.shell.spaces[0].dofmap.index_map.size_local
+        arr[:n] = self.shell.w[0].x.array[:n] - self.u_prev[:n]
+        y = self.K.createVecLeft()
+        self.K.mult(z, y)
+        b.axpy(1.0, y)
+        y.destroy()
+
+    def add_jacobian(self, A: PETSc.Mat) -> None:
+        """A += K (the union of the patterns on the first call of a matrix)."""
+        A.axpy(1.0, self.K, structure=PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)
+
+    # -- what the interior does -------------------------------------------------------------
+    def boundary_velocity(self) -> np.ndarray | None:
+        """v_b = P (u − uⁿ)/Δt at the interior's boundary nodes (rank 0), after a solve."""
+        u = self.displacement()
+        up = self._prev_sorted
+        if self.comm.rank != 0:
+            return None
+        du = (u - up)[self._used].ravel()
+        return self._P @ du / self.dt
+
+    def interior_power(self) -> float:
+        """The power dissipated in the cytoplasm, v_bᵀ D v_b (units B/R_c² × R_c/t*)."""
+        v = self.boundary_velocity()
+        val = float(v @ self._cond.matrix @ v) if v is not None else 0.0
+        return self.comm.bcast(val, root=0)
+
+    def destroy(self) -> None:
+        for obj in (self.K, self._z):
+            if obj is not None:
+                obj.destroy()
+        self.K = self._z = None

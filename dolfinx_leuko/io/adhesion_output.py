@@ -1,0 +1,242 @@
+"""Outputs of the adhesion scene: history CSV, fields (VTX), checkpoints, summary, plots.
+
+- ``history.csv``: one row per step (the diagnostics of DESIGN.md §2.6), appended and flushed
+  as the run goes, so a stopped run keeps its history.
+- ``fields/``: VTX (ParaView: open the ``.bp`` folders) of the exterior flow and of the
+  interior flow, and CSV of the shape and N_b(S), every ``fields_every`` seconds, at t_p and
+  at the end.
+- ``checkpoint/``: one ``.npz`` per rank (the shell's unknowns and fields, bonds, anchors,
+  the interior mesh, the clock), written atomically; ``./leuko run --resume DIR`` continues
+  from it on the same number of ranks.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from dolfinx_leuko.io.tables import write_csv
+
+
+class Writer:
+    """Writes what the adhesion run produces; rank 0 keeps the shapes and profiles."""
+
+    def __init__(self, out: Path, sim, comm, fields_every: float = 1.0):
+        self.out, self.comm, self.sim = Path(out), comm, sim
+        self.rows: list[dict] = []
+        self.snapshots: list[tuple] = []  # (t, shape, (σ, N, y)) per step, rank 0
+        self.fields_every = fields_every
+        self.next_fields = 0.0
+        self.field_count = 0
+        self._csv = None
+        self._tp_written = False
+
+    # -- every step -------------------------------------------------------------------------
+    def record(self, diag: dict, sim) -> None:
+        """Append a row to history.csv; keep the shape and the bond profile."""
+        shape = sim.shell.shape()
+        gap = self._bond_gap(sim)
+        if self.comm.rank == 0:
+            self.rows.append(diag)
+            if self._csv is None:
+                f = open(self.out / "history.csv", "w", newline="")
+                self._csv = (f, csv.DictWriter(f, fieldnames=list(diag)))
+                self._csv[1].writeheader()
+            self._csv[1].writerow(diag)
+            self._csv[0].flush()
+            self.snapshots.append((sim.t, shape, gap))
+        if sim.t >= self.next_fields - 1e-12:
+            self.fields(sim, f"t{sim.t:.4f}")
+            self.next_fields = sim.t + self.fields_every
+        if sim.t_p is not None and not self._tp_written:
+            self.fields(sim, "tp")
+            self._tp_written = True
+
+    @staticmethod
+    def _bond_gap(sim) -> tuple[np.ndarray, ...]:
+        """(σ, N_b, y, x) at the bond dofs (membrane height y above the wall), every rank."""
+        b = sim.bonds
+        x = b.positions()
+        n = b.N.function_space.dofmap.index_map.size_local
+        parts = sim.comm.allgather((b.sigma[:n], b.N.x.array[:n], x[:n, 1], x[:n, 0]))
+        cols = [np.concatenate([a[k] for a in parts]) for k in range(4)]
+        o = np.argsort(cols[0], kind="stable")
+        return tuple(c[o] for c in cols)
+
+    # -- fields -----------------------------------------------------------------------------
+    def fields(self, sim, label: str, force: bool = False) -> None:
+        """Exterior and interior flow (VTX) and the shell's shape and N_b (CSV)."""
+        import dolfinx
+
+        d = self.out / "fields"
+        if self.comm.rank == 0:
+            d.mkdir(parents=True, exist_ok=True)
+        self.comm.barrier()
+        tag = f"{self.field_count:03d}_{label}"
+        self.field_count += 1
+        try:
+            sim.flow.write_fields(d / f"exterior_{tag}.bp")
+        except Exception as e:  # a field file is not worth a run
+            if self.comm.rank == 0:
+                print(f"leuko: exterior fields not written ({e})", flush=True)
+        v = sim.coupling.boundary_velocity() if sim.coupling.dt else None  # collective
+        if self.comm.rank == 0 and v is not None:
+            from mpi4py import MPI
+
+            u, _ = sim.interior.fields(v)
+            with dolfinx.io.VTXWriter(MPI.COMM_SELF, d / f"interior_{tag}.bp", [u]) as w:
+                w.write(sim.t)
+        R_um = sim.R * 1e4
+        xs = sim.shell.shape()
+        s, N = sim.bonds.profile()
+        if self.comm.rank == 0:
+            write_csv(d / f"shape_{tag}.csv", {"sigma_um": xs[:, 0] * R_um,
+                                               "x_um": xs[:, 1] * R_um,
+                                               "y_um": xs[:, 2] * R_um}, self.comm)
+            write_csv(d / f"bonds_{tag}.csv", {"sigma_um": s * R_um,
+                                               "bond_density_cm2": N / sim.R**2}, self.comm,
+                      header=f"N_b(S) at t = {sim.t:.6g} s")
+
+    # -- checkpoints ------------------------------------------------------------------------
+    def checkpoint(self, sim) -> None:
+        """checkpoint/rank<r>.npz (atomic), and checkpoint/info.json on rank 0."""
+        d = self.out / "checkpoint"
+        if self.comm.rank == 0:
+            d.mkdir(parents=True, exist_ok=True)
+        self.comm.barrier()
+        st = sim.state()
+        st = {k: (np.array(np.nan) if v is None else np.asarray(v)) for k, v in st.items()}
+        path = d / f"rank{self.comm.rank}.npz"
+        tmp = d / f".rank{self.comm.rank}.tmp.npz"
+        np.savez(tmp, **st, next_fields=self.next_fields, field_count=self.field_count,
+                 tp_written=self._tp_written)
+        os.replace(tmp, path)
+        self.comm.barrier()
+        if self.comm.rank == 0:
+            (d / "info.json").write_text(json.dumps(
+                {"ranks": self.comm.size, "t_s": sim.t, "step": sim.step,
+                 "written": time.strftime("%Y-%m-%d %H:%M:%S")}, indent=2))
+
+    def resume(self, st: dict) -> None:
+        """Continue the field numbering and the history of a checkpointed run."""
+        self.next_fields = float(st["next_fields"])
+        self.field_count = int(st["field_count"])
+        self._tp_written = bool(st["tp_written"])
+        if self.comm.rank == 0 and (self.out / "history.csv").exists():
+            with open(self.out / "history.csv") as f:
+                rows = [r for r in csv.DictReader(f)]
+            rows = [{k: float(v) for k, v in r.items()} for r in rows
+                    if float(r["t_s"]) <= float(st["t"]) + 1e-12]
+            self.rows = rows
+            with open(self.out / "history.csv", "w", newline="") as f:
+                w = csv.DictWriter(f, fieldnames=list(rows[0]))
+                w.writeheader()
+                w.writerows(rows)
+            f = open(self.out / "history.csv", "a", newline="")
+            self._csv = (f, csv.DictWriter(f, fieldnames=list(rows[0])))
+
+    # -- the end ----------------------------------------------------------------------------
+    def summary(self, sim, stopped: str, wall: float, p) -> dict:
+        """The summary entries (DESIGN.md §2.6 and the scene's contract)."""
+        rows = self.comm.bcast(self.rows, root=0)
+        first = rows[0]
+
+        def at(t):
+            if t is None or not rows:
+                return None
+            k = int(np.argmin([abs(r["t_s"] - t) for r in rows]))
+            return rows[k]
+
+        tp = at(sim.t_p)
+        get = lambda r, k: None if r is None else float(r[k])  # noqa: E731
+        return {
+            "peeling_time_s": sim.t_p,
+            "end_time_s": sim.t,
+            "detachment_time_s": sim.detached,
+            "contact_length_t0_um": float(first["contact_length_um"]),
+            "contact_length_tp_um": get(tp, "contact_length_um"),
+            "shape_ratio_t0": float(first["shape_ratio"]),
+            "shape_ratio_tp": get(tp, "shape_ratio"),
+            "peeling_zone_ratio_t0": float(first["tension_zone_ratio"]),
+            "peeling_zone_ratio_tp": get(tp, "tension_zone_ratio"),
+            "bond_tilt_deg_t0": float(first["bond_tilt_deg"]),
+            "bond_tilt_deg_tp": get(tp, "bond_tilt_deg"),
+            "drag_force_t0_dyn": float(first["drag_force_dyn"]),
+            "drag_force_tp_dyn": get(tp, "drag_force_dyn"),
+            "torque_t0_dyn_cm": float(first["torque_dyn_cm"]),
+            "torque_tp_dyn_cm": get(tp, "torque_dyn_cm"),
+            "initial_bond_density_cm2": sim.data.initial,
+            "force_balance_residual_max": max(float(r["force_balance_residual"]) for r in rows),
+            "area_error_max": max(float(r["area_error"]) for r in rows),
+            "steps": sim.step,
+            "exterior_solves": sim.exterior_solves,
+            "interior_remeshes": sim.interior.remeshes if self.comm.rank == 0 else None,
+            "time_unit_s": sim.tstar,
+            "stopped": stopped,
+            "wall_time_s": wall,
+        }
+
+    def plots(self) -> None:
+        """Fig 4a-like shapes, Fig 9-like time courses, Fig 8-like peeling-zone profiles."""
+        from dolfinx_leuko.io.adhesion_plots import plot_all
+
+        plot_all(self.out, self.rows, self.snapshots, self.sim)
+
+
+def read_checkpoint(folder: Path, comm) -> dict:
+    """This rank's checkpoint from a run folder (or its checkpoint/ subfolder)."""
+    from dolfinx_leuko.scene import SceneError
+
+    folder = Path(folder)
+    d = folder / "checkpoint" if (folder / "checkpoint").is_dir() else folder
+    info = d / "info.json"
+    if not info.exists():
+        raise SceneError(f"--resume {folder}: no checkpoint there (expected {info})")
+    ranks = json.loads(info.read_text())["ranks"]
+    if ranks != comm.size:
+        raise SceneError(f"--resume {folder}: the checkpoint was written on {ranks} ranks; "
+                         f"resume it with --np {ranks} (this run has {comm.size})")
+    with np.load(d / f"rank{comm.rank}.npz", allow_pickle=False) as z:
+        st = {k: z[k] for k in z.files}
+    out = {}
+    for k, v in st.items():
+        if v.ndim == 0:
+            val = v.item()
+            out[k] = None if isinstance(val, float) and np.isnan(val) else val
+        else:
+            out[k] = v
+    return out
+
+
+def progress(comm, tty: bool):
+    """A progress callback: a rich bar on a terminal, a line every 10 s otherwise."""
+    if comm.rank != 0:
+        return lambda *a: None
+    state = {"last": 0.0, "bar": None}
+    if tty:
+        from rich.progress import Progress, TextColumn, TimeElapsedColumn
+
+        bar = Progress(TextColumn("{task.description}"), TimeElapsedColumn())
+        task = bar.add_task("adhesion", total=None)
+        bar.start()
+        state["bar"] = (bar, task)
+
+    def update(t, dt, lc, tp):
+        if t is None:
+            if state["bar"] is not None:
+                state["bar"][0].stop()
+            return
+        msg = (f"t = {t:.4f} s  dt = {dt:.2e} s  L_c = {lc:.3f} um  t_p = "
+               f"{'-' if tp is None else f'{tp:.4f} s'}")
+        if state["bar"] is not None:
+            state["bar"][0].update(state["bar"][1], description=msg)
+        elif time.perf_counter() - state["last"] > 10.0:
+            state["last"] = time.perf_counter()
+            print(f"leuko: {msg}", flush=True)
+
+    return update

@@ -1,0 +1,436 @@
+"""The ``adhesion`` scene: from the t0 equilibrium through t_p into peeling (DESIGN.md §2.6).
+
+1. t0 (:mod:`dolfinx_leuko.scenes.equilibrium`): the ring adhered over L_c0 with N_b0, in
+   elastic equilibrium under the exterior flow.
+2. Time steps (backward Euler, adaptive Δt), each:
+   - the bond density advanced by the kinetics at the current stretch (exact Riccati step,
+     eqs 7-9), new bonds anchored under the membrane (operator splitting);
+   - the shell and the cytoplasm solved together: one Newton solve of the shell with the
+     condensed interior operator (:mod:`dolfinx_leuko.interior_coupling`), the interior mesh
+     moved by ALE to the shape at the start of the step and remeshed when its quality drops;
+   - the exterior flow recomputed when the shape has moved by more than ``flow_tol`` since
+     the last flow solve (its traction lagged, DESIGN.md §2.7);
+   - the diagnostics of §2.6 appended to ``history.csv``, a checkpoint every
+     ``checkpoint_every`` steps.
+   Δt grows by at most 1.5× a step and is limited by the change of N_b (``max_change`` of
+   N_b0, and relatively near N_bc), by the membrane's displacement (``shape_tol``) and by
+   ``max_step``; a failed Newton solve is retried with Δt/4.
+3. t_p: N_b at the trailing end of the bonded zone reaches N_bc (log-linear interpolation
+   in time). The run goes on to t_p + ``after_peeling`` (or ``time.end``), or detachment.
+
+Scene tables: ``[shape] contact_length``; ``[mesh] level``, ``edge``, ``h_cut``,
+``interior_size`` (interior element size, default 0.6 µm), ``margin`` (fine shell elements
+beyond the contact edges, default 1 µm); ``[time] end`` (s; default: t_p +
+``after_peeling``), ``after_peeling`` (1 s), ``first_step`` (1e-3 s), ``max_step``
+(0.2 s), ``max_change`` (0.02), ``shape_tol`` (per step, default 20 nm), ``flow_tol``
+(default 20 nm), ``fields_every`` (s, 1.0); ``[output] checkpoint_every`` (steps, 10);
+``[solver] tol``, ``relax`` (the t0 fixed point), ``rate_law``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+from mpi4py import MPI
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+from dolfinx_leuko.bonds import BondState, KineticsData
+from dolfinx_leuko.coupling import conservative_fluid_force, fluid_traction_on_shell, shell_outline
+from dolfinx_leuko.interior_coupling import ViscousCoupling
+from dolfinx_leuko.io import adhesion_output as out_io
+from dolfinx_leuko.io.tables import provenance, write_json, write_resolved
+from dolfinx_leuko.params import ParameterError, quantity
+from dolfinx_leuko.problems.interior_operator import InteriorOperator
+from dolfinx_leuko.scene import Scene, SceneError, describe_error
+from dolfinx_leuko.scenes.equilibrium import solve_equilibrium
+from dolfinx_leuko.solvers import SolverError
+
+
+# Newton's absolute tolerance on the shell's nodal forces (units B/R_c²: the drag on the
+# cell is ~1 in these units). The coupled term's large entries (D/Δt) set a round-off floor
+# near 1e-11 that the default 1e-11 would not always reach.
+NEWTON_ATOL = 1e-9
+DEBUG = bool(os.environ.get("LEUKO_DEBUG"))
+
+
+class AdhesionTables(BaseModel):
+    """The ``[shape]``, ``[mesh]``, ``[time]``, ``[solver]``, ``[output]`` entries."""
+
+    model_config = ConfigDict(extra="forbid")
+    contact_length: float | str | None = None
+    level: int = 0
+    edge: float | str = "20 nm"
+    h_cut: float | str = "0.1 um"
+    interior_size: float | str = "0.6 um"
+    margin: float | str = "1 um"
+    end: float | str | None = None
+    after_peeling: float | str = "1 s"
+    first_step: float | str = "1e-3 s"
+    max_step: float | str = "0.2 s"
+    max_change: float = 0.02
+    max_log_change: float = 0.1
+    shape_tol: float | str = "20 nm"
+    flow_tol: float | str = "20 nm"
+    fields_every: float | str = "1 s"
+    checkpoint_every: int = 10
+    tol: float = 1e-8
+    relax: float = 0.7
+    rate_law: str = "dembo"
+    max_steps: int = 5000
+
+
+def _resolve(tab: AdhesionTables, p) -> dict:
+    """Lengths in cm and times in s, range-checked (SceneError naming the key)."""
+    try:
+        lc = tab.contact_length if tab.contact_length is not None else p.initial_contact_length
+        r = {"contact_length": quantity("shape.contact_length", lc, "cm", 2e-5,
+                                        1.8 * p.cell_radius),
+             "edge": quantity("mesh.edge", tab.edge, "cm", 1e-7, 1e-5),
+             "h_cut": quantity("mesh.h_cut", tab.h_cut, "cm", 2 * p.bond_length,
+                               0.1 * p.cell_radius),
+             "interior_size": quantity("mesh.interior_size", tab.interior_size, "cm",
+                                       0.02 * p.cell_radius, 0.5 * p.cell_radius),
+             "margin": quantity("mesh.margin", tab.margin, "cm", 0.0, 2 * p.cell_radius),
+             "end": None if tab.end is None else quantity("time.end", tab.end, "s", 1e-6, 1e5),
+             "after_peeling": quantity("time.after_peeling", tab.after_peeling, "s", 0.0, 1e5),
+             "first_step": quantity("time.first_step", tab.first_step, "s", 1e-9, 10.0),
+             "max_step": quantity("time.max_step", tab.max_step, "s", 1e-8, 1e3),
+             "shape_tol": quantity("time.shape_tol", tab.shape_tol, "cm", 1e-8,
+                                   0.1 * p.cell_radius),
+             "flow_tol": quantity("time.flow_tol", tab.flow_tol, "cm", 1e-9,
+                                  0.1 * p.cell_radius),
+             "fields_every": quantity("time.fields_every", tab.fields_every, "s", 1e-6, 1e5)}
+    except ParameterError as e:
+        raise SceneError(str(e)) from None
+    if not 0.0 < tab.max_change <= 0.5:
+        raise SceneError(f"time.max_change = {tab.max_change:g} must be in (0, 0.5]")
+    if tab.checkpoint_every < 1:
+        raise SceneError(f"output.checkpoint_every = {tab.checkpoint_every} must be >= 1")
+    return r
+
+
+def validate(scene: Scene) -> dict:
+    """The adhesion tables resolved and range-checked."""
+    tab = _tables(scene)
+    _resolve(tab, scene.physical())
+    return tab.model_dump()
+
+
+def _tables(scene: Scene) -> AdhesionTables:
+    try:
+        return AdhesionTables.model_validate({**scene.shape, **scene.mesh, **scene.time,
+                                              **scene.solver, **scene.output})
+    except Exception as e:
+        raise SceneError(describe_error(e, scene.source)) from None
+
+
+class Adhesion:
+    """The coupled transient problem: state, one step, diagnostics, checkpoints."""
+
+    def __init__(self, comm, p, tab: AdhesionTables, r: dict, log=print):
+        self.comm, self.p, self.tab, self.r = comm, p, tab, r
+        R, B = p.cell_radius, p.bending_stiffness
+        self.R, self.B, self.w = R, B, p.ring_width
+        self.tstar = p.cytoplasm_viscosity * R**3 / B  # the time unit of the coupling (s)
+        self.log = log
+        t0 = time.perf_counter()
+        eq = solve_equilibrium(comm, p, r["contact_length"], tab.level, r["edge"], r["h_cut"],
+                               tab.tol, tab.relax, 60, margin=r["margin"])
+        self.t0_seconds = time.perf_counter() - t0
+        self.shell, self.setup, self.flow = eq["shell"], eq["setup"], eq["flow"]
+        self.flow_result = eq["flow_result"]
+        self.hc = r["h_cut"] / R
+        self.stress_ratio = eq["stress_ratio"]
+        self.data = KineticsData.from_parameters(p, tab.rate_law)
+        self.bonds = BondState(self.shell, self.data, R, self.setup.bond_length,
+                               reach=self.setup.bond_length)
+        self.interior = InteriorOperator(size=r["interior_size"] / R)
+        self.coupling = ViscousCoupling(self.shell, self.interior)
+        self.shell.coupling = self.coupling
+        self.x_flow = self._shape()
+        self.t = 0.0
+        self.dt = r["first_step"]
+        self.step = 0
+        self.exterior_solves = 1
+        self.t_p = None
+        self.detached = None
+        self.N_edge_prev = None
+        self.zone0 = -0.5 * self.setup.zone_length  # the trailing end at t0 (σ)
+        self.timing = {"equilibrium": self.t0_seconds, "interior": 0.0, "shell": 0.0,
+                       "exterior": 0.0, "bonds": 0.0, "diagnostics": 0.0, "output": 0.0}
+
+    # -- state ------------------------------------------------------------------------------
+    def _shape(self) -> np.ndarray:
+        return self.comm.bcast(self.shell.shape(), root=0)[:, 1:]
+
+    def state(self) -> dict:
+        """Everything a resumed run needs (this rank's part)."""
+        st = {f"w{k}": f.x.array.copy() for k, f in enumerate(self.shell.w)}
+        st.update({f"field_{k}": f.x.array.copy() for k, f in self.shell.fields.items()})
+        st.update(t=self.t, dt=self.dt, step=self.step, x_flow=self.x_flow,
+                  exterior_solves=self.exterior_solves, t_p=self.t_p,
+                  N_edge_prev=self.N_edge_prev, flow_fx=self.flow_result.fx,
+                  flow_fy=self.flow_result.fy, flow_tz=self.flow_result.tz)
+        if self.comm.rank == 0 and self.interior.msh is not None:
+            st.update({f"interior_{k}": v for k, v in self.interior.state().items()})
+        return st
+
+    def restore(self, st: dict) -> None:
+        """Put back a :meth:`state` (same number of ranks)."""
+        for k, f in enumerate(self.shell.w):
+            f.x.array[:] = st[f"w{k}"]
+        for k, f in self.shell.fields.items():
+            f.x.array[:] = st[f"field_{k}"]
+        self.t, self.dt, self.step = float(st["t"]), float(st["dt"]), int(st["step"])
+        self.x_flow = st["x_flow"]
+        self.exterior_solves = int(st["exterior_solves"])
+        self.t_p = None if st["t_p"] is None else float(st["t_p"])
+        self.N_edge_prev = st["N_edge_prev"]
+        fr = self.flow_result
+        fr.fx, fr.fy, fr.tz = float(st["flow_fx"]), float(st["flow_fy"]), float(st["flow_tz"])
+        if self.comm.rank == 0 and "interior_x" in st:
+            self.interior.restore({k: st[f"interior_{k}"] for k in
+                                   ("x", "cells", "sigma", "remeshes")})
+
+    # -- one step ---------------------------------------------------------------------------
+    def edge_density(self) -> float:
+        """N_b at the trailing end of the t0 bonded zone (units R_c⁻²)."""
+        s, N = self.bonds.profile()
+        return float(np.interp(self.zone0, s, N))
+
+    def advance(self) -> dict:
+        """One accepted step (Δt cut on failure); returns the step's solver info."""
+        bonds, shell = self.bonds, self.shell
+        tab, r = self.tab, self.r
+        if self.N_edge_prev is None:
+            self.N_edge_prev = self.edge_density()
+        dt = bonds.max_step(min(r["max_step"], 1.5 * self.dt), tab.max_change,
+                            tab.max_log_change)
+        if self.end is not None:
+            dt = min(dt, self.end - self.t)
+        dt = max(dt, 1e-12)
+        cuts = 0
+        reasons = []
+        while True:
+            snap, N_old = shell.snapshot(), bonds.N.x.array.copy()
+            anchors = bonds.anchor.x.array.copy()
+            x_old = self._shape()
+            c0 = time.perf_counter()
+            info = self.coupling.begin_step(dt / self.tstar)
+            c1 = time.perf_counter()
+            bonds.advance(dt)
+            bonds.form_under_membrane(N_old)
+            c2 = time.perf_counter()
+            try:
+                res = shell.solve(context=f"adhesion step {self.step + 1}, t = "
+                                          f"{self.t + dt:.6g} s, dt = {dt:.3g} s", max_it=25,
+                                  atol=NEWTON_ATOL)
+                x_new = self._shape()
+                move = float(np.abs(x_new - x_old).max())
+                if move > 2.0 * r["shape_tol"] / self.R and dt > 1e-9:
+                    raise SolverError(f"membrane moved {move * self.R * 1e7:.3g} nm in the "
+                                      f"step (limit {2 * r['shape_tol'] * 1e7:.3g} nm)")
+            except SolverError as err:
+                reasons.append(str(err)[:160])
+                shell.restore(snap)
+                bonds.N.x.array[:] = N_old
+                bonds.anchor.x.array[:] = anchors
+                cuts += 1
+                self.timing["shell"] += time.perf_counter() - c2
+                if cuts > 12 or dt < 1e-9:
+                    raise SolverError(f"no step found from t = {self.t:.6g} s after {cuts} "
+                                      f"cuts of the time step: {err}",
+                                      history=getattr(err, "history", []),
+                                      context="adhesion") from None
+                dt *= 0.25
+                continue
+            c3 = time.perf_counter()
+            self.timing["interior"] += c1 - c0
+            self.timing["bonds"] += c2 - c1
+            self.timing["shell"] += c3 - c2
+            break
+        self.t += dt
+        self.step += 1
+        # the next step: grow, but keep the membrane's motion per step near shape_tol
+        self.dt = dt * min(1.5, max(0.25, r["shape_tol"] / self.R / max(move, 1e-300)))
+        # t_p: N_b at the trailing end of the t0 zone crosses N_bc
+        Ne = self.edge_density()
+        if self.t_p is None and Ne <= bonds.N_c < self.N_edge_prev:
+            a, b = math.log(self.N_edge_prev), math.log(max(Ne, 1e-300))
+            self.t_p = self.t - dt + dt * (math.log(bonds.N_c) - a) / (b - a)
+        self.N_edge_prev = Ne
+        self.x_new = x_new
+        return {"dt": dt, "newton": res.iterations, "cuts": cuts, "move": move,
+                "cut_reasons": reasons, **info}
+
+    def refresh_exterior(self) -> bool:
+        """Recompute the exterior flow if the shape moved by more than ``flow_tol`` since
+        the last flow solve (after the step's diagnostics: it acts from the next step)."""
+        c = time.perf_counter()
+        moved = float(np.abs(self.x_new - self.x_flow).max())
+        done = moved > self.r["flow_tol"] / self.R
+        if done:
+            self.update_exterior()
+            self.x_flow = self.x_new
+        self.timing["exterior"] += time.perf_counter() - c
+        return done
+
+    def update_exterior(self) -> None:
+        """Flow around the current shape; its traction on the shell's fields."""
+        outline, nodes = shell_outline(self.shell, self.hc)
+        self.flow_result = self.flow.solve(outline, context=f"exterior flow, step {self.step}",
+                                           tables=False)
+        fluid_traction_on_shell(self.flow, self.shell, nodes, self.hc, self.stress_ratio)
+        conservative_fluid_force(self.flow, self.shell, nodes, self.stress_ratio,
+                                 over_fields=True)
+        self.exterior_solves += 1
+
+    end: float | None = None
+
+
+def diagnostics(sim: Adhesion, extra: dict) -> dict:
+    """The §2.6 diagnostics of the current state (CGS; lengths in µm)."""
+    from dolfinx_leuko.scenes.equilibrium import _applied_fluid_resultant
+
+    p, shell, bonds = sim.p, sim.shell, sim.bonds
+    R, B, w = sim.R, sim.B, sim.w
+    d = shell.diagnostics()
+    xi, vec = bonds.stretch()
+    x = bonds.positions()
+    N = bonds.N.x.array
+    n = bonds.N.function_space.dofmap.index_map.size_local
+    parts = sim.comm.allgather((bonds.sigma[:n], N[:n], xi[:n], vec[:n], x[:n]))
+    s = np.concatenate([a[0] for a in parts])
+    order = np.argsort(s, kind="stable")
+    s = s[order]
+    Nn, xin, vecn, xn = (np.concatenate([a[k] for a in parts])[order] for k in (1, 2, 3, 4))
+    bonded = Nn > bonds.N_c
+    out = {"t_s": sim.t, "dt_s": extra.get("dt", 0.0)}
+    if bonded.any():
+        xb = xn[bonded]
+        lc = float(xb[:, 0].max() - xb[:, 0].min())
+        # the trailing tension zone: from the upstream end inward to the first ξ ≤ 0
+        k0 = int(np.flatnonzero(bonded)[0])
+        delta = 0.0
+        for k in range(k0 + 1, len(s)):
+            if not bonded[k] or xin[k] <= 0:
+                if xin[k] <= 0 and xin[k - 1] > 0:
+                    f = xin[k - 1] / (xin[k - 1] - xin[k])
+                    xz = xn[k - 1, 0] + f * (xn[k, 0] - xn[k - 1, 0])
+                    delta = float(xz - xn[k0, 0])
+                break
+        ds = np.gradient(s)
+        force = np.where(bonded & (xin > 0), Nn * sim.setup.bond_stiffness * xin * ds, 0.0)
+        tilt = np.degrees(np.arctan2(np.abs(vecn[:, 1]), np.abs(vecn[:, 0])))
+        mean_tilt = float((force * tilt).sum() / force.sum()) if force.sum() > 0 else None
+    else:
+        lc, delta, mean_tilt = 0.0, 0.0, None
+    fx_b, fy_b = shell.bond_resultant()
+    ax, ay = _applied_fluid_resultant(shell)
+    unit = B / R**2 * w
+    tau = p.wall_shear_stress
+    fr = sim.flow_result
+    out.update({
+        "contact_length_um": lc * R * 1e4, "height_um": d["height"] * R * 1e4,
+        "width_um": d["width"] * R * 1e4, "shape_ratio": d["height"] / d["width"],
+        "tension_zone_um": delta * R * 1e4,
+        "tension_zone_ratio": delta / lc if lc > 0 else float("nan"),
+        "drag_force_dyn": fr.fx * tau * R * w, "lift_force_dyn": fr.fy * tau * R * w,
+        "torque_dyn_cm": fr.tz * tau * R**2 * w,
+        "bond_tilt_deg": float("nan") if mean_tilt is None else mean_tilt,
+        "bond_force_x_dyn": fx_b * unit, "bond_force_y_dyn": fy_b * unit,
+        "edge_density_ratio": sim.edge_density() / (sim.data.initial * R**2),
+        "area_error": d["area_error"],
+        "force_balance_residual": math.hypot(d["resultant_x"], d["resultant_y"])
+        / max(math.hypot(ax, ay), 1e-300),
+        "stretch_min": d.get("stretch_min", float("nan")),
+        "stretch_max": d.get("stretch_max", float("nan")),
+        "newton": extra.get("newton", 0), "cuts": extra.get("cuts", 0),
+        "interior_remeshes": extra.get("remeshes", 0),
+        "interior_quality": extra.get("quality", float("nan")),
+        "exterior_solves": sim.exterior_solves,
+    })
+    return out
+
+
+def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
+    """Run an adhesion scene (from t0, or from the checkpoint in ``resume``)."""
+    wall0 = time.perf_counter()
+    tab = _tables(scene)
+    p = scene.physical()
+    r = _resolve(tab, p)
+    out_dir = Path(out_dir)
+    rank0 = comm.rank == 0
+    if rank0:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        print(f"leuko: adhesion scene '{scene.name}': tau_w = {p.wall_shear_stress:g} dyn/cm^2,"
+              f" mu_c = {p.cytoplasm_viscosity:g} P, L_c0 = {r['contact_length'] * 1e4:g} um",
+              flush=True)
+    sim = Adhesion(comm, p, tab, r)
+    sim.end = r["end"]
+    writer = out_io.Writer(out_dir, sim, comm, fields_every=r["fields_every"])
+    if resume is not None:
+        st = out_io.read_checkpoint(Path(resume), comm)
+        sim.restore(st)
+        writer.resume(st)
+        if rank0:
+            print(f"leuko: resumed from {resume} at t = {sim.t:.6g} s (step {sim.step})",
+                  flush=True)
+    else:
+        writer.record(diagnostics(sim, {}), sim)
+    stopped = ""
+    progress = out_io.progress(comm, sys.stdout.isatty())
+    try:
+        while sim.step < tab.max_steps:
+            if sim.t_p is not None and r["end"] is None and sim.end is None:
+                sim.end = sim.t_p + r["after_peeling"]
+            if sim.end is not None and sim.t >= sim.end - 1e-12:
+                break
+            info = sim.advance()
+            c = time.perf_counter()
+            diag = diagnostics(sim, info)
+            sim.timing["diagnostics"] += time.perf_counter() - c
+            sim.refresh_exterior()
+            if info["cut_reasons"] and rank0 and DEBUG:
+                print("leuko: step cut:", *info["cut_reasons"], sep="\n  ", flush=True)
+            c = time.perf_counter()
+            writer.record(diag, sim)
+            if sim.step % tab.checkpoint_every == 0:
+                writer.checkpoint(sim)
+            sim.timing["output"] += time.perf_counter() - c
+            progress(sim.t, info["dt"], diag["contact_length_um"], sim.t_p)
+            if diag["contact_length_um"] <= 0.0:
+                sim.detached = sim.t
+                break
+        else:
+            stopped = f"stopped after time.max_steps = {tab.max_steps} steps at t = {sim.t:g} s"
+    except SolverError as err:
+        stopped = f"{err}"
+        if rank0:
+            print(f"leuko: the run stopped: {err}", flush=True)
+    finally:
+        progress(None, None, None, None)
+    writer.checkpoint(sim)
+    writer.fields(sim, "end", force=True)
+    summary = writer.summary(sim, stopped, time.perf_counter() - wall0, p)
+    summary.update(scene=scene.name, kind="adhesion", parameters=p.values,
+                   provenance=provenance(), timing_s=sim.timing)
+    write_json(out_dir / "summary.json", summary, comm)
+    write_resolved(out_dir, scene, {"adhesion": tab.model_dump()}, comm)
+    if rank0:
+        writer.plots()
+        tp = summary["peeling_time_s"]
+        print(f"leuko: t_p = {tp if tp is None else round(tp, 4)} s, L_c(t0) = "
+              f"{summary['contact_length_t0_um']:.3f} um, L_c(t_p) = "
+              f"{summary['contact_length_tp_um']} um, {summary['steps']} steps, "
+              f"{summary['wall_time_s']:.1f} s -> {out_dir}", flush=True)
+    sim.coupling.destroy()
+    sim.shell.destroy()
+    sim.flow.flow.destroy()
+    return summary
