@@ -60,9 +60,16 @@ def cmd_run(args) -> int:
     """Run one scene (or report what it would do with ``--dry-run``)."""
     from dolfinx_leuko import scenes
 
-    scene = load_scene(args.scene, args.set)
     comm = MPI.COMM_WORLD
-    out = Path(args.out or Path("results") / scene.name)
+    scene_path = args.scene
+    if args.resume is not None and scene_path is None:
+        # the resolved scene the run wrote
+        scene_path = Path(args.resume) / "scene_input.toml"
+        if not scene_path.exists():
+            raise UsageError(f"--resume {args.resume}: no scene_input.toml there (not an "
+                             f"adhesion run folder)")
+    scene = load_scene(scene_path, args.set)
+    out = Path(args.out or (args.resume if args.resume else Path("results") / scene.name))
     if args.dry_run:
         report = {
             "scene": scene.model_dump(),
@@ -76,7 +83,7 @@ def cmd_run(args) -> int:
             print(json.dumps(report, indent=2, default=str))
         write_json(out / "summary.json", report, comm)
         return 0
-    scenes.run(scene, out, comm)
+    scenes.run(scene, out, comm, resume=args.resume)
     return 0
 
 
@@ -133,6 +140,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override a scene value, e.g. parameters.wall_shear_stress=9")
     run.add_argument("--dry-run", action="store_true",
                      help="validate and print the scene, its parameters and derived numbers")
+    run.add_argument("--resume", metavar="DIR",
+                     help="continue the run in DIR from its last checkpoint")
 
     bench = sub.add_parser("bench", help="run a benchmark ('list' shows them)")
     bench.add_argument("name")

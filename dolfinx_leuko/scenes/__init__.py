@@ -15,6 +15,7 @@ RUNNERS: dict[str, str] = {
     "drag": "dolfinx_leuko.scenes.drag",
     "peel": "dolfinx_leuko.scenes.peel",
     "equilibrium": "dolfinx_leuko.scenes.equilibrium",
+    "adhesion": "dolfinx_leuko.scenes.adhesion",
 }
 
 
@@ -31,12 +32,17 @@ def validate(scene: Scene) -> dict:
     return module.validate(scene) if hasattr(module, "validate") else {}
 
 
-def run(scene: Scene, out: Path, comm) -> dict:
-    """Run a validated scene; returns its summary."""
+def run(scene: Scene, out: Path, comm, resume: Path | None = None) -> dict:
+    """Run a validated scene; returns its summary. ``resume``: a run folder with a
+    checkpoint (kinds that write checkpoints: adhesion)."""
     if scene.kind not in RUNNERS:
         avail = ", ".join(RUNNERS) or "none"
         raise SceneError(
             f"scene kind '{scene.kind}' is not available in this version (available: {avail})"
         )
     module = importlib.import_module(RUNNERS[scene.kind])
+    if resume is not None:
+        if scene.kind != "adhesion":
+            raise SceneError(f"--resume: scene kind '{scene.kind}' writes no checkpoints")
+        return module.run(scene, Path(out), comm, resume=Path(resume))
     return module.run(scene, Path(out), comm)

@@ -369,6 +369,11 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
     rank0 = comm.rank == 0
     if rank0:
         out_dir.mkdir(parents=True, exist_ok=True)
+        if resume is None:  # the scene as given, for --resume
+            from dolfinx_leuko.scene import to_toml
+
+            data = {k: v for k, v in scene.model_dump().items() if k != "source" and v}
+            (out_dir / "scene_input.toml").write_text(to_toml(data))
         print(f"leuko: adhesion scene '{scene.name}': tau_w = {p.wall_shear_stress:g} dyn/cm^2,"
               f" mu_c = {p.cytoplasm_viscosity:g} P, L_c0 = {r['contact_length'] * 1e4:g} um",
               flush=True)

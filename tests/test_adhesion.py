@@ -1,0 +1,175 @@
+"""The coupled adhesion problem: the condensed interior operator, balance laws on every step,
+resume from a checkpoint, serial = parallel."""
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+from mpi4py import MPI
+
+import numpy as np
+import pytest
+
+from dolfinx_leuko.interior_coupling import RingInterpolation
+from dolfinx_leuko.problems.interior_operator import InteriorOperator
+from dolfinx_leuko.scene import Scene
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def polygon_moments(pts):
+    """Area, ∫x², ∫y² of a counter-clockwise polygon (exact)."""
+    x, y = pts[:, 0], pts[:, 1]
+    x1, y1 = np.roll(x, -1), np.roll(y, -1)
+    c = x * y1 - x1 * y
+    area = 0.5 * c.sum()
+    ixx = (c * (x**2 + x * x1 + x1**2)).sum() / 12.0
+    iyy = (c * (y**2 + y * y1 + y1**2)).sum() / 12.0
+    return area, ixx, iyy
+
+
+@pytest.fixture(scope="module")
+def disk_operator():
+    if MPI.COMM_WORLD.rank != 0 and MPI.COMM_WORLD.size > 1:
+        pytest.skip("the interior lives on rank 0")
+    n = 48
+    s = np.linspace(-math.pi, math.pi, n, endpoint=False)
+    pts = np.column_stack([np.sin(s) * 1.2, -np.cos(s)])  # an ellipse-like polygon
+    op = InteriorOperator(size=0.2)
+    op.build(s, pts)
+    return op, op.condensed(), pts
+
+
+def _nodes(op):
+    return op.V.tabulate_dof_coordinates()[op.bdofs, :2]
+
+
+def test_interior_operator_rigid_modes_and_symmetry(disk_operator):
+    op, C, _ = disk_operator
+    D = C.matrix
+    x = _nodes(op)
+    scale = np.abs(D).max()
+    for v in (np.tile([1.0, 0.0], (len(x), 1)), np.tile([0.0, 1.0], (len(x), 1)),
+              np.column_stack([-x[:, 1], x[:, 0]])):
+        assert np.abs(D @ v.ravel()).max() < 1e-12 * scale
+    assert np.allclose(D, D.T, atol=1e-13 * scale)
+    w = np.linalg.eigvalsh(D)
+    assert w[3] > 1e-6 * w[-1] and w[0] > -1e-12 * w[-1]  # three rigid modes, else positive
+
+
+def test_interior_operator_exact_stokes_power(disk_operator):
+    """Two exact Stokes solutions in the P2/P1 space: a pure strain (p = 0) and
+    u = (x², −2xy), p = 2μx: the dissipation vᵀDv = ∫ 2μ ε:ε dA exactly."""
+    op, C, pts = disk_operator
+    D = C.matrix
+    x = _nodes(op)
+    area, ixx, iyy = polygon_moments(pts)
+    v = np.column_stack([x[:, 0], -x[:, 1]]).ravel()
+    assert v @ D @ v == pytest.approx(4.0 * area, rel=1e-11)
+    v = np.column_stack([x[:, 0] ** 2, -2 * x[:, 0] * x[:, 1]]).ravel()
+    assert v @ D @ v == pytest.approx(2.0 * (8 * ixx + 2 * iyy), rel=1e-10)
+    # and the interior field it reconstructs is the exact one
+    u, _ = op.fields(v)
+    xd = op.V.tabulate_dof_coordinates()[:, :2]
+    ue = np.column_stack([xd[:, 0] ** 2, -2 * xd[:, 0] * xd[:, 1]])
+    assert np.abs(u.x.array.reshape(-1, 2) - ue).max() < 1e-10
+
+
+def test_interior_ale_move_keeps_the_operator_consistent(disk_operator):
+    """After an ALE move the boundary follows the material points and D is still exact."""
+    op = InteriorOperator(size=0.2)
+    n = 40
+    s = np.linspace(-math.pi, math.pi, n, endpoint=False)
+    op.build(s, np.column_stack([np.sin(s), -np.cos(s)]))
+    q = op.move(lambda ss: np.column_stack([1.3 * np.sin(ss), -0.8 * np.cos(ss)]))
+    assert q > 0.2
+    C = op.condensed()
+    x = _nodes(op)
+    pts = np.column_stack([1.3 * np.sin(op.boundary_sigma()), -0.8 * np.cos(op.boundary_sigma())])
+    area, _, _ = polygon_moments(pts)
+    v = np.column_stack([x[:, 0], -x[:, 1]]).ravel()
+    assert v @ C.matrix @ v == pytest.approx(4.0 * area, rel=1e-11)
+
+
+def test_ring_interpolation_is_p2():
+    """Quadratics in σ within a cell are reproduced; weights sum to one everywhere."""
+    v = np.linspace(-math.pi, math.pi, 13, endpoint=False)
+    s = np.sort(np.concatenate([v, v + 0.5 * (v[1] - v[0])]))
+    is_v = np.isin(s, v)
+    it = RingInterpolation(s, is_v)
+    q = np.linspace(-3.0, 2.5, 57)
+    f = (s**2 - s)[:, None]
+    assert np.allclose(it.evaluate(f, q)[:, 0], q**2 - q, atol=1e-12)
+    _, w = it.weights(np.linspace(-math.pi, math.pi, 200))
+    assert np.allclose(w.sum(axis=1), 1.0)
+
+
+def _simulation(comm, steps, **time_table):
+    from dolfinx_leuko.scenes import adhesion as A
+
+    sc = Scene(kind="adhesion", name="t", parameters={"wall_shear_stress": 6.0},
+               shape={"contact_length": "1.5 um"}, mesh={"edge": "40 nm", "margin": "0.3 um"},
+               time={"first_step": "0.01 s", **time_table})
+    tab, p = A._tables(sc), sc.physical()
+    sim = A.Adhesion(comm, p, tab, A._resolve(tab, p))
+    rows = []
+    for _ in range(steps):
+        info = sim.advance()
+        rows.append(A.diagnostics(sim, info))
+        sim.refresh_exterior()
+    return sim, rows
+
+
+@pytest.mark.parallel
+def test_balance_laws_on_every_step():
+    """Exterior traction + bonds balance to solver tolerance and the area is kept, at every
+    step; the trailing-edge bonds decay and the step grows."""
+    sim, rows = _simulation(MPI.COMM_WORLD, 12)
+    for r in rows:
+        assert r["force_balance_residual"] < 1e-8
+        assert r["area_error"] < 1e-12
+    edge = [r["edge_density_ratio"] for r in rows]
+    assert all(b < a for a, b in zip(edge, edge[1:]))
+    assert rows[-1]["dt_s"] > rows[0]["dt_s"]
+    sim.coupling.destroy()
+
+
+@pytest.mark.parallel
+def test_adhesion_serial_equals_parallel():
+    if MPI.COMM_WORLD.size == 1:
+        pytest.skip("needs 2 ranks")
+    _, a = _simulation(MPI.COMM_WORLD, 6)
+    _, b = _simulation(MPI.COMM_SELF, 6)
+    for ra, rb in zip(a, b):
+        assert ra["t_s"] == pytest.approx(rb["t_s"], rel=1e-9)
+        for k in ("edge_density_ratio", "contact_length_um", "shape_ratio", "drag_force_dyn"):
+            assert ra[k] == pytest.approx(rb[k], rel=1e-6), k
+
+
+def test_resume_gives_the_same_run(tmp_path):
+    """A run stopped after 5 steps and resumed from its checkpoint follows the same path as
+    the run that was not stopped (to 1e-8)."""
+    if MPI.COMM_WORLD.size > 1:
+        pytest.skip("serial")
+    scene = tmp_path / "s.toml"
+    scene.write_text('kind = "adhesion"\nname = "r"\n[shape]\ncontact_length = "1.5 um"\n'
+                     '[mesh]\nedge = "40 nm"\nmargin = "0.3 um"\n[time]\nfirst_step = "0.01 s"'
+                     '\nmax_steps = 10\n')
+
+    def leuko(*args):
+        r = subprocess.run([sys.executable, "-m", "dolfinx_leuko", "run", *args],
+                           capture_output=True, text=True, cwd=tmp_path)
+        assert r.returncode == 0, r.stderr[-2000:]
+
+    leuko(str(scene), "--out", "full")
+    leuko(str(scene), "--out", "part", "--set", "time.max_steps=5")
+    leuko("--resume", "part", "--set", "time.max_steps=10")
+    import csv
+
+    full = list(csv.DictReader(open(tmp_path / "full" / "history.csv")))
+    part = list(csv.DictReader(open(tmp_path / "part" / "history.csv")))
+    assert len(full) == len(part) == 11
+    for a, b in zip(full, part):
+        for k in ("t_s", "edge_density_ratio", "contact_length_um", "height_um"):
+            assert float(a[k]) == pytest.approx(float(b[k]), rel=1e-8, abs=1e-12), k
