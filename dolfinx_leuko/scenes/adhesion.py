@@ -294,6 +294,27 @@ class Adhesion:
     end: float | None = None
 
 
+def contact_run(s: np.ndarray, bonded: np.ndarray) -> np.ndarray:
+    """The contact: the unbroken run of bonded dofs (sorted by σ) around the ring's bottom
+    σ = 0 (isolated patches that form where the membrane crosses the bond length elsewhere
+    join it only when they connect)."""
+    out = np.zeros_like(bonded)
+    if not bonded.any():
+        return out
+    k = int(np.argmin(np.abs(s)))
+    if not bonded[k]:
+        near = np.flatnonzero(bonded)
+        k = int(near[np.argmin(np.abs(s[near]))])
+    lo = k
+    while lo > 0 and bonded[lo - 1]:
+        lo -= 1
+    hi = k
+    while hi < len(s) - 1 and bonded[hi + 1]:
+        hi += 1
+    out[lo:hi + 1] = True
+    return out
+
+
 def diagnostics(sim: Adhesion, extra: dict) -> dict:
     """The §2.6 diagnostics of the current state (CGS; lengths in µm)."""
     from dolfinx_leuko.scenes.equilibrium import _applied_fluid_resultant
@@ -310,7 +331,7 @@ def diagnostics(sim: Adhesion, extra: dict) -> dict:
     order = np.argsort(s, kind="stable")
     s = s[order]
     Nn, xin, vecn, xn = (np.concatenate([a[k] for a in parts])[order] for k in (1, 2, 3, 4))
-    bonded = Nn > bonds.N_c
+    bonded = contact_run(s, Nn > bonds.N_c)
     out = {"t_s": sim.t, "dt_s": extra.get("dt", 0.0)}
     if bonded.any():
         xb = xn[bonded]
