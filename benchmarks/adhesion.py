@@ -27,7 +27,8 @@ FINE = {"mesh": {"edge": "10 nm", "level": 1, "interior_size": "0.3 um"},
                  "flow_tol": "10 nm", "after_peeling": "0 s"}}
 
 CASES = {
-    "convergence": [("default", {}), ("fine", FINE)],
+    "convergence": [("default", {}), ("fine", FINE),
+                    ("interior_tol=0", {"mesh": {"interior_tol": 0.0}})],
     "robustness": [(f"mu_c={m:g}", {"parameters": {"cytoplasm_viscosity": m}})
                    for m in (10.0, 1000.0)]
     + [(f"tau_w={t:g}", {"parameters": {"wall_shear_stress": t}}) for t in (1.0, 15.0)],

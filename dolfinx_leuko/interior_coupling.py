@@ -67,8 +67,11 @@ class RingInterpolation:
 class ViscousCoupling:
     """The term Pᵀ D P (u − uⁿ)/Δt in the shell's u equations (collective)."""
 
-    def __init__(self, shell: Shell, interior: InteriorOperator | None):
+    def __init__(self, shell: Shell, interior: InteriorOperator | None, tol: float = 0.0):
         self.shell = shell
+        self.tol = tol  # reuse D while the boundary moved less than this (units R_c)
+        self._x_D = None
+        self.operator_builds = 0
         self.comm = shell.comm
         self.interior = interior if self.comm.rank == 0 else None
         self.K: PETSc.Mat | None = None
@@ -90,7 +93,7 @@ class ViscousCoupling:
         return lambda s: position(s) + self.interp.evaluate(u, s)
 
     # -- per step ---------------------------------------------------------------------------
-    def begin_step(self, dt: float, outline_points: int | None = None) -> dict:
+    def begin_step(self, dt: float) -> dict:
         """Freeze uⁿ, move (or remesh) the interior to x(tⁿ), build Pᵀ D P/Δt.
 
         Returns what the interior did (remeshed, quality, size of D).
@@ -106,28 +109,49 @@ class ViscousCoupling:
             x_of = self.positions(u)
             op = self.interior
             remeshed = False
+            reuse = (self._x_D is not None and op.msh is not None
+                     and float(np.abs(x_of(op.boundary_sigma()) - self._x_D).max()) < self.tol)
+            if reuse:
+                payload = (self._cols, self._Kc)
+                info = {"remeshed": False, "quality": op.quality, "reused": True,
+                        "boundary_nodes": len(self._cond.sigma), "coupled_dofs": len(self._cols),
+                        "remeshes": op.remeshes}
+        reuse = self.comm.bcast(payload is not None, root=0)
+        if reuse:
+            cols, Kc = self.comm.bcast(payload, root=0)
+            self._build_matrix(cols, Kc / dt)
+            return self.comm.bcast(info, root=0)
+        if self.comm.rank == 0:
             if op.msh is None or op.move(x_of) < op.min_quality:
                 self._remesh(u)
                 remeshed = True
             cond = op.condensed()
-            idx, w = self.interp.weights(cond.sigma)
-            # P: (2 n_b) × (2 m) on the shell dofs it touches
-            used, inv = np.unique(idx.ravel(), return_inverse=True)
-            inv = inv.reshape(idx.shape)
-            nb, m = len(cond.sigma), len(used)
-            P = np.zeros((2 * nb, 2 * m))
-            for j in range(3):
-                for c in range(2):
-                    P[2 * np.arange(nb) + c, 2 * inv[:, j] + c] += w[:, j]
-            Kc = P.T @ cond.matrix @ P
-            cols = self.global_index[used].ravel()
-            self._P, self._used, self._cond = P, used, cond
+            self._x_D = x_of(op.boundary_sigma())
+            self.operator_builds += 1
+            cols, Kc = self._condense(cond)
+            nb, m = len(cond.sigma), len(cols) // 2
             payload = (cols, Kc)
-            info = {"remeshed": remeshed, "quality": op.quality, "boundary_nodes": nb,
+            self._cols, self._Kc = cols, Kc
+            info = {"remeshed": remeshed, "quality": op.quality, "reused": False,
+                    "boundary_nodes": nb,
                     "coupled_dofs": 2 * m, "remeshes": op.remeshes}
         cols, Kc = self.comm.bcast(payload, root=0)
         self._build_matrix(cols, Kc / dt)
         return self.comm.bcast(info, root=0)
+
+    def _condense(self, cond) -> tuple[np.ndarray, np.ndarray]:
+        """P (interpolation at the interior's boundary nodes) and Pᵀ D P on the shell dofs it
+        touches: (their global indices, the dense block)."""
+        idx, w = self.interp.weights(cond.sigma)
+        used, inv = np.unique(idx.ravel(), return_inverse=True)
+        inv = inv.reshape(idx.shape)
+        nb, m = len(cond.sigma), len(used)
+        P = np.zeros((2 * nb, 2 * m))
+        for j in range(3):
+            for c in range(2):
+                P[2 * np.arange(nb) + c, 2 * inv[:, j] + c] += w[:, j]
+        self._P, self._used, self._cond = P, used, cond
+        return self.global_index[used].ravel(), P.T @ cond.matrix @ P
 
     def _remesh(self, u: np.ndarray) -> None:
         """A new interior mesh from the current shape: vertices evenly spaced in arc length."""
@@ -170,6 +194,21 @@ class ViscousCoupling:
         self.K = PETSc.Mat().createAIJ(((n_local, n_global), (n_local, n_global)),
                                        csr=(indptr, indices, data), comm=self.comm)
         self.K.assemble()
+
+    def state(self) -> dict:
+        """The operator kept for reuse (rank 0), for a checkpoint."""
+        if self.comm.rank != 0 or self._x_D is None:
+            return {}
+        return {"coupling_x_D": self._x_D, "coupling_cols": self._cols,
+                "coupling_Kc": self._Kc, "coupling_builds": self.operator_builds}
+
+    def restore(self, st: dict) -> None:
+        """Put back :meth:`state` (the interior mesh is restored by its own state)."""
+        if self.comm.rank == 0 and "coupling_x_D" in st:
+            self._x_D, self._cols = st["coupling_x_D"], st["coupling_cols"]
+            self._Kc = st["coupling_Kc"]
+            self.operator_builds = int(st["coupling_builds"])
+            self._condense(self.interior.condensed())
 
     # -- the hooks of newton_block ----------------------------------------------------------
     def add_residual(self, b: PETSc.Vec) -> None:

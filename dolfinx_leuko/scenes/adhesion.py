@@ -19,7 +19,9 @@
    in time). The run goes on to t_p + ``after_peeling`` (or ``time.end``), or detachment.
 
 Scene tables: ``[shape] contact_length``; ``[mesh] level``, ``edge``, ``h_cut``,
-``interior_size`` (interior element size, default 0.6 µm), ``margin`` (fine shell elements
+``interior_size`` (interior element size, default 0.6 µm), ``interior_tol`` (the interior
+operator is rebuilt when the membrane has moved by more than this since it was last built,
+default 10 nm; 0: every step), ``margin`` (fine shell elements
 beyond the contact edges, default 1 µm); ``[time] end`` (s; default: t_p +
 ``after_peeling``), ``after_peeling`` (1 s), ``first_step`` (1e-3 s), ``max_step``
 (0.2 s), ``max_change`` (0.02), ``shape_tol`` (per step, default 20 nm), ``flow_tol``
@@ -68,6 +70,7 @@ class AdhesionTables(BaseModel):
     edge: float | str = "20 nm"
     h_cut: float | str = "0.1 um"
     interior_size: float | str = "0.6 um"
+    interior_tol: float | str = "10 nm"
     margin: float | str = "1 um"
     end: float | str | None = None
     after_peeling: float | str = "1 s"
@@ -96,6 +99,8 @@ def _resolve(tab: AdhesionTables, p) -> dict:
                                0.1 * p.cell_radius),
              "interior_size": quantity("mesh.interior_size", tab.interior_size, "cm",
                                        0.02 * p.cell_radius, 0.5 * p.cell_radius),
+             "interior_tol": quantity("mesh.interior_tol", tab.interior_tol, "cm", 0.0,
+                                      0.1 * p.cell_radius),
              "margin": quantity("mesh.margin", tab.margin, "cm", 0.0, 2 * p.cell_radius),
              "end": None if tab.end is None else quantity("time.end", tab.end, "s", 1e-6, 1e5),
              "after_peeling": quantity("time.after_peeling", tab.after_peeling, "s", 0.0, 1e5),
@@ -151,7 +156,7 @@ class Adhesion:
         self.bonds = BondState(self.shell, self.data, R, self.setup.bond_length,
                                reach=self.setup.bond_length)
         self.interior = InteriorOperator(size=r["interior_size"] / R)
-        self.coupling = ViscousCoupling(self.shell, self.interior)
+        self.coupling = ViscousCoupling(self.shell, self.interior, tol=r["interior_tol"] / R)
         self.shell.coupling = self.coupling
         self.x_flow = self._shape()
         self.t = 0.0
@@ -179,6 +184,7 @@ class Adhesion:
                   flow_fy=self.flow_result.fy, flow_tz=self.flow_result.tz)
         if self.comm.rank == 0 and self.interior.msh is not None:
             st.update({f"interior_{k}": v for k, v in self.interior.state().items()})
+            st.update(self.coupling.state())
         return st
 
     def restore(self, st: dict) -> None:
@@ -197,6 +203,7 @@ class Adhesion:
         if self.comm.rank == 0 and "interior_x" in st:
             self.interior.restore({k: st[f"interior_{k}"] for k in
                                    ("x", "cells", "sigma", "remeshes")})
+            self.coupling.restore(st)
 
     # -- one step ---------------------------------------------------------------------------
     def edge_density(self) -> float:
