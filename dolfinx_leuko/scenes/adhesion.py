@@ -405,7 +405,16 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
         print(f"leuko: adhesion scene '{scene.name}': tau_w = {p.wall_shear_stress:g} dyn/cm^2,"
               f" mu_c = {p.cytoplasm_viscosity:g} P, L_c0 = {r['contact_length'] * 1e4:g} um",
               flush=True)
-    sim = Adhesion(comm, p, tab, r)
+    try:
+        sim = Adhesion(comm, p, tab, r)
+    except SolverError as err:
+        msg = (f"no t0 equilibrium (the bonds at N_b0 against the flow at tau_w = "
+               f"{p.wall_shear_stress:g} dyn/cm^2): {err}")
+        write_json(out_dir / "summary.json", {"scene": scene.name, "kind": "adhesion",
+                                              "stopped": msg, "peeling_time_s": None,
+                                              "parameters": p.values,
+                                              "provenance": provenance()}, comm)
+        raise SceneError(msg[:2000]) from None
     sim.end = r["end"]
     writer = out_io.Writer(out_dir, sim, comm, fields_every=r["fields_every"])
     if resume is not None:

@@ -1,0 +1,136 @@
+"""Stress suite of the adhesion scene: extreme parameters, meshes and steps.
+
+    ./leuko bench stress [--out DIR] [--only NAME,...]
+
+Each case runs the adhesion scene to t_p (or ``time.end`` = 5 s, at most 1500 steps). The
+outcome is one of: ``t_p`` (peeling time reached), ``no t_p`` (ran to the end, bonds held),
+``stopped`` (a named failure: which solve, which step, the residual history; the last good
+state is in the case's ``checkpoint/``), ``error`` (an exception before t0, with its
+message). Any NaN in a case's history is flagged: there must be none. Writes
+``DIR/stress.md`` and ``DIR/stress.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import time
+from pathlib import Path
+
+from mpi4py import MPI
+
+from dolfinx_leuko.scene import load_scene_data
+from dolfinx_leuko.scenes import adhesion
+
+P = "parameters"
+CASES = {
+    "B=1e-11": {P: {"bending_stiffness": 1e-11}},
+    "B=1e-10": {P: {"bending_stiffness": 1e-10}},
+    "B=1e-8": {P: {"bending_stiffness": 1e-8}},
+    "mu_c=1": {P: {"cytoplasm_viscosity": 1.0}},
+    "mu_c=10": {P: {"cytoplasm_viscosity": 10.0}},
+    "mu_c=1000": {P: {"cytoplasm_viscosity": 1000.0}},
+    "mu_c=5000": {P: {"cytoplasm_viscosity": 5000.0}},
+    "tau_w=1": {P: {"wall_shear_stress": 1.0}},
+    "tau_w=15": {P: {"wall_shear_stress": 15.0}},
+    "tau_w=30": {P: {"wall_shear_stress": 30.0}},
+    "N_l=1e9": {P: {"ligand_density": 1e9}},
+    "N_l=1e8": {P: {"ligand_density": 1e8}},
+    "N_r=N_l=5e10": {P: {"receptor_density": 5e10, "ligand_density": 5e10}},
+    "K_ts=0 (fast slip)": {P: {"transition_stiffness": 0.0}},
+    "K_ts=K_s (ideal)": {P: {"transition_stiffness": 4.0}},
+    "K_ts=4.2 (catch)": {P: {"transition_stiffness": 4.2}},
+    "L_c0=0.5um": {"shape": {"contact_length": "0.5 um"}},
+    "L_c0=5um": {"shape": {"contact_length": "5 um"}},
+    "coarse meshes": {"mesh": {"edge": "80 nm", "interior_size": "1.5 um"}},
+    "fine meshes": {"mesh": {"edge": "10 nm", "interior_size": "0.3 um", "level": 1}},
+    "max_step=2s, loose": {"time": {"max_step": "2 s", "max_change": 0.2,
+                                    "max_log_change": 0.5, "shape_tol": "200 nm",
+                                    "first_step": "0.1 s"}},
+    "tau_w=30, mu_c=1": {P: {"wall_shear_stress": 30.0, "cytoplasm_viscosity": 1.0}},
+    "B=1e-11, tau_w=15": {P: {"bending_stiffness": 1e-11, "wall_shear_stress": 15.0}},
+}
+
+
+def merge(a: dict, b: dict) -> dict:
+    out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in a.items()}
+    for k, v in b.items():
+        out[k] = {**out.get(k, {}), **v} if isinstance(v, dict) else v
+    return out
+
+
+SOLVER_COLUMNS = ("height_um", "width_um", "area_error", "force_balance_residual",
+                  "drag_force_dyn", "edge_density_ratio", "stretch_min", "stretch_max")
+
+
+def has_nan(path: Path) -> bool:
+    """Any NaN or infinity in the columns that the solvers produce (δ/L_c and the tilt are
+    undefined, written as nan, when there is no contact or no tension zone)."""
+    if not path.exists():
+        return False
+    with open(path) as f:
+        for row in csv.DictReader(f):
+            if any(not math.isfinite(float(row[k])) for k in SOLVER_COLUMNS):
+                return True
+    return False
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="results/bench-stress")
+    ap.add_argument("--only", default="")
+    ap.add_argument("--set", action="append", default=[])
+    args = ap.parse_args()
+    comm = MPI.COMM_WORLD
+    out = Path(args.out)
+    base = {"kind": "adhesion", "time": {"after_peeling": "0 s", "end": "5 s",
+                                         "max_steps": 1500}}
+    only = [s for s in args.only.split(",") if s]
+    rows = []
+    for name, change in CASES.items():
+        if only and name not in only:
+            continue
+        folder = out / "".join(c if c.isalnum() or c in "=._-" else "_" for c in name)
+        data = merge(base, change)
+        data["name"] = folder.name
+        t0 = time.perf_counter()
+        row = {"case": name}
+        try:
+            s = adhesion.run(load_scene_data(data, f"stress case {name}"), folder, comm)
+            outcome = ("stopped" if s["stopped"] else "t_p" if s["peeling_time_s"] is not None
+                       else "no t_p")
+            row.update(outcome=outcome, t_p=s["peeling_time_s"], end=s["end_time_s"],
+                       steps=s["steps"], L_c_tp=s["contact_length_tp_um"],
+                       balance=s["force_balance_residual_max"], area=s["area_error_max"],
+                       message=s["stopped"][:300])
+        except Exception as e:
+            row.update(outcome="error", message=f"{type(e).__name__}: {str(e)[:300]}")
+        row["nan_in_history"] = has_nan(folder / "history.csv")
+        row["wall_s"] = time.perf_counter() - t0
+        rows.append(row)
+        if comm.rank == 0:
+            print(f"bench stress: {name}: {row['outcome']} t_p={row.get('t_p')} "
+                  f"({row['wall_s']:.0f} s) {row.get('message', '')[:160]}", flush=True)
+    if comm.rank == 0:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "stress.json").write_text(json.dumps(rows, indent=2, default=str))
+        lines = ["| case | outcome | t_p (s) | end (s) | steps | L_c(t_p) (µm) | balance max "
+                 "| area max | NaN | wall (s) | message |", "|---" * 11 + "|"]
+
+        def f(v, fmt):
+            return "—" if v is None else format(v, fmt)
+
+        for r in rows:
+            lines.append(f"| {r['case']} | {r['outcome']} | {f(r.get('t_p'), '.4f')} | "
+                         f"{f(r.get('end'), '.3f')} | {r.get('steps', '—')} | "
+                         f"{f(r.get('L_c_tp'), '.3f')} | {f(r.get('balance'), '.1e')} | "
+                         f"{f(r.get('area'), '.1e')} | {r['nan_in_history']} | "
+                         f"{r['wall_s']:.0f} | {r.get('message', '')[:120]} |")
+        (out / "stress.md").write_text("\n".join(lines) + "\n")
+        print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
