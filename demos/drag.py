@@ -25,13 +25,14 @@ ap.add_argument("--out", default="results/demo-drag")
 args = ap.parse_args()
 comm = MPI.COMM_WORLD
 out = Path(args.out)
+DRAG = Path(__file__).resolve().parent.parent / "scenes" / "drag.toml"
 taus = [3.0, 9.0] if args.fast else [3.0, 6.0, 9.0]
 contacts = ["2 um"] if args.fast else ["1 um", "2 um", "3 um"]
 level = 0 if args.fast else 1
 rows = []
 for lc in contacts:
     for tau in taus:
-        scene = load_scene(None, [f"parameters.wall_shear_stress={tau}",
+        scene = load_scene(DRAG, [f"parameters.wall_shear_stress={tau}",
                                   f'shape.contact_length="{lc}"',
                                   f"mesh.level={level}",
                                   f"name=\"drag-{lc.replace(' ', '')}-{tau:g}\""])

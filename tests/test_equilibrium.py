@@ -58,7 +58,7 @@ def test_drag_scene_on_the_equilibrium_shape(tmp_path):
     repo = Path(__file__).resolve().parent.parent
     comm = MPI.COMM_WORLD
     eq = scenes.run(load_scene(repo / "scenes" / "equilibrium.toml"), tmp_path / "eq", comm)
-    drag = scenes.run(load_scene(None, ['shape.type="points"',
+    drag = scenes.run(load_scene(repo / "scenes" / "drag.toml", ['shape.type="points"',
                                         f'shape.points="{tmp_path / "eq" / "shape.csv"}"',
                                         'mesh.h_cut="0.1 um"', "mesh.level=0"]),
                       tmp_path / "drag", comm)

@@ -313,7 +313,10 @@ def test_bad_shapes_stop_with_one_line(sets, words, tmp_path):
     import subprocess
     import sys
 
-    args = [sys.executable, "-m", "dolfinx_leuko", "run", "--out", str(tmp_path)]
+    from pathlib import Path
+
+    drag = Path(__file__).resolve().parent.parent / "scenes" / "drag.toml"
+    args = [sys.executable, "-m", "dolfinx_leuko", "run", str(drag), "--out", str(tmp_path)]
     for s in sets:
         args += ["--set", s]
     r = subprocess.run(args, capture_output=True, text=True)

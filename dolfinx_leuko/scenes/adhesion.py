@@ -40,7 +40,7 @@ from pathlib import Path
 from mpi4py import MPI
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 
 from dolfinx_leuko.bonds import BondState, KineticsData
 from dolfinx_leuko.coupling import conservative_fluid_force, fluid_traction_on_shell, shell_outline
@@ -66,7 +66,7 @@ class AdhesionTables(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     contact_length: float | str | None = None
-    level: int = 0
+    level: int = Field(0, ge=0, le=6)
     edge: float | str = "20 nm"
     h_cut: float | str = "0.1 um"
     interior_size: float | str = "0.6 um"
@@ -81,11 +81,11 @@ class AdhesionTables(BaseModel):
     shape_tol: float | str = "20 nm"
     flow_tol: float | str = "20 nm"
     fields_every: float | str = "1 s"
-    checkpoint_every: int = 10
+    checkpoint_every: int = Field(10, ge=1)
     tol: float = 1e-8
     relax: float = 0.7
     rate_law: str = "dembo"
-    max_steps: int = 5000
+    max_steps: int = Field(5000, ge=1)
 
 
 def _resolve(tab: AdhesionTables, p) -> dict:
