@@ -92,7 +92,8 @@ class NewtonResult:
 def _newton_loop(assemble_residual: Callable, assemble_jacobian: Callable, update: Callable,
                  b: PETSc.Vec, dx: PETSc.Vec, ksp: PETSc.KSP, rtol: float, atol: float,
                  stol: float, max_it: int, max_step: float | None, context: str,
-                 on_iterate: Callable | None = None) -> NewtonResult:
+                 on_iterate: Callable | None = None,
+                 stall_atol: float | None = None) -> NewtonResult:
     """The Newton iteration shared by :func:`newton` and :func:`newton_block`.
 
     ``assemble_residual()`` fills ``b`` with F(u) (boundary rows set), ``assemble_jacobian()``
@@ -100,6 +101,8 @@ def _newton_loop(assemble_residual: Callable, assemble_jacobian: Callable, updat
     Converged when ‖F‖ ≤ max(atol, rtol ‖F₀‖), or when the step is below round-off,
     ‖δ‖∞ ≤ stol max(1, ‖x‖∞), while ‖F‖ has stopped falling (the round-off floor of a stiff
     problem, e.g. a nearly inextensible ring). ``max_step`` caps ‖δ‖∞ (a damped step).
+    ``stall_atol``: also converged when ‖F‖ < stall_atol has not halved over three
+    iterations (the round-off floor of a stiff problem, which scales with its stiffness).
     """
     res = NewtonResult(0)
     for it in range(max_it + 1):
@@ -113,6 +116,10 @@ def _newton_loop(assemble_residual: Callable, assemble_jacobian: Callable, updat
         if norm != norm:  # NaN
             raise SolverError("Newton residual is NaN", res.history, context=context)
         if norm <= max(atol, rtol * res.history[0]):
+            res.iterations = it
+            return res
+        if (stall_atol is not None and len(res.history) >= 4 and norm < stall_atol
+                and min(res.history[-3:]) > 0.5 * res.history[-4]):
             res.iterations = it
             return res
         if it == max_it:
@@ -188,7 +195,8 @@ def newton(residual: fem.Form, jacobian: fem.Form, u: fem.Function, bcs: list,
 def newton_block(residuals: list, jacobians: list[list], functions: list[fem.Function],
                  ksp: PETSc.KSP, rtol: float = 1e-10, atol: float = 1e-12, max_it: int = 25,
                  context: str = "", max_step: float | None = None,
-                 stol: float = 1e-13, extra=None) -> NewtonResult:
+                 stol: float = 1e-13, extra=None,
+                 stall_atol: float | None = None) -> NewtonResult:
     """Newton's method for a block system F_i(u_0, ..., u_m) = 0 (no Dirichlet conditions).
 
     The blocks are assembled into one monolithic PETSc matrix (MUMPS copes with the zero
@@ -233,7 +241,7 @@ def newton_block(residuals: list, jacobians: list[list], functions: list[fem.Fun
     try:
         ksp.setOperators(A)
         return _newton_loop(assemble_residual, assemble_jacobian, update, b, dx, ksp, rtol,
-                            atol, stol, max_it, max_step, context)
+                            atol, stol, max_it, max_step, context, stall_atol=stall_atol)
     finally:
         A.destroy()
         b.destroy()

@@ -41,6 +41,9 @@ from dolfinx_leuko.real_space import real_functionspace
 from dolfinx_leuko.solvers import NewtonResult, direct_solver, newton_block
 
 QUADRATURE = 6
+# Newton accepts a residual that stalls below this (units B/R_c²; the drag on the cell is
+# ~1): the round-off floor grows with the bond and membrane stiffness in these units
+STALL_ATOL = 1e-8
 NAMES = ("u", "psi", "T", "Q", "p", "c")
 
 
@@ -225,7 +228,7 @@ class Shell:
         """Newton on the block system; raises SolverError with the residual history."""
         self.last = newton_block(self.F, self.J, self.w, self.ksp, rtol=rtol, atol=atol,
                                  max_it=max_it, context=context, max_step=max_step,
-                                 extra=self.coupling)
+                                 extra=self.coupling, stall_atol=STALL_ATOL)
         return self.last
 
     def snapshot(self) -> list[np.ndarray]:
