@@ -33,6 +33,7 @@ class AdhesionSetup:
     bond_length: float          # L_b / R
     body_load: tuple[float, float] = (0.0, -1.0)   # per reference length, units B/R³
     repulsion_stiffness: float = 1e4
+    repulsion_reach: float | None = None  # units of R_c; None: half the bond length
     coarse: float = 2 * math.pi / 64
     fine: float = 0.005
     growth: float = 1.15
@@ -48,6 +49,7 @@ class AdhesionSetup:
         R, B = p.cell_radius, p.bending_stiffness
         nb0 = equilibrium_bond_density(p.on_rate, p.off_rate, p.receptor_density,
                                        p.ligand_density)
+        kw.setdefault("repulsion_reach", p.repulsion_reach / R)
         return cls(zone_length=zone_length_cm / R, bond_stiffness=p.bond_stiffness * R**2 / B,
                    bond_density=nb0 * R**2, bond_length=p.bond_length / R, **kw)
 
@@ -118,7 +120,8 @@ def solve_adhered_ring(comm, material: ShellMaterial, area: float, setup: Adhesi
     c["K_s"].value = setup.bond_stiffness
     c["L_b"].value = setup.bond_length
     c["rep_k"].value = setup.repulsion_stiffness
-    c["rep_h"].value = 0.5 * setup.bond_length
+    c["rep_h"].value = (0.5 * setup.bond_length if setup.repulsion_reach is None
+                        else setup.repulsion_reach)
     c["body"].value[:] = 0.0
     # start: the circle of the prescribed area, its bottom a bond length above the wall
     lam = math.sqrt(area / math.pi)

@@ -338,6 +338,13 @@ def diagnostics(sim: Adhesion, extra: dict) -> dict:
     order = np.argsort(s, kind="stable")
     s = s[order]
     Nn, xin, vecn, xn = (np.concatenate([a[k] for a in parts])[order] for k in (1, 2, 3, 4))
+    # one entry per material point: at a cell end the two DG1 values differ only where a
+    # bonded zone ends; the bonded side's (larger N) is kept, whatever the ranks' order
+    key = np.round(s, 12)
+    first = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+    pick = np.array([a + int(np.argmax(Nn[a:b])) for a, b in
+                     zip(first, np.r_[first[1:], len(s)])], dtype=int)
+    s, Nn, xin, vecn, xn = s[pick], Nn[pick], xin[pick], vecn[pick], xn[pick]
     bonded = contact_run(s, Nn > bonds.N_c)
     out = {"t_s": sim.t, "dt_s": extra.get("dt", 0.0)}
     if bonded.any():
