@@ -154,16 +154,26 @@ class ViscousCoupling:
         return self.global_index[used].ravel(), P.T @ cond.matrix @ P
 
     def _remesh(self, u: np.ndarray) -> None:
-        """A new interior mesh from the current shape: vertices evenly spaced in arc length."""
+        """A new interior mesh from the current shape.
+
+        Boundary vertices along the membrane at the spacing min(size, max(fine, 4 h_shell)),
+        h_shell the local shell element: fine where the shell is fine (the contact edges,
+        where the membrane bends over ~0.1 µm and the cytoplasm's resistance to that motion
+        lives at the same scale), ``size`` elsewhere.
+        """
         op = self.interior
         s = self.sigma
         x = position(s) + u
         seg = np.hypot(*(np.roll(x, -1, axis=0) - x).T)
-        arc = np.concatenate([[0.0], np.cumsum(seg)])
-        n = max(16, int(round(arc[-1] / op.size)))
-        target = np.linspace(0.0, arc[-1], n, endpoint=False)
+        # the local shell element: two P2 dof intervals
+        h_shell = 2.0 * np.minimum(seg, np.roll(seg, 1))
+        spacing = np.minimum(op.size, np.maximum(op.fine, 4.0 * h_shell))
+        # place points where the integral of 1/spacing along the arc crosses integers
+        density = np.concatenate([[0.0], np.cumsum(seg / spacing)])
+        n = max(16, int(round(density[-1])))
+        target = np.linspace(0.0, density[-1], n, endpoint=False)
         s_closed = np.concatenate([s, [s[0] + 2 * math.pi]])
-        sv = np.interp(target, arc, s_closed)
+        sv = np.interp(target, density, s_closed)
         sv = (sv + math.pi) % (2 * math.pi) - math.pi
         sv = np.sort(sv)
         op.build(sv, self.positions(u)(sv))

@@ -173,3 +173,27 @@ def test_resume_gives_the_same_run(tmp_path):
     for a, b in zip(full, part):
         for k in ("t_s", "edge_density_ratio", "contact_length_um", "height_um"):
             assert float(a[k]) == pytest.approx(float(b[k]), rel=1e-8, abs=1e-12), k
+
+
+def _peeling_time(tau_w, K_ts=3.96):
+    from dolfinx_leuko.scenes import adhesion as A
+
+    sc = Scene(kind="adhesion", name="t",
+               parameters={"wall_shear_stress": tau_w, "transition_stiffness": K_ts},
+               shape={"contact_length": "1.5 um"}, mesh={"edge": "40 nm", "margin": "0.3 um"},
+               time={"first_step": "0.01 s", "max_log_change": 0.3})
+    tab, p = A._tables(sc), sc.physical()
+    sim = A.Adhesion(MPI.COMM_WORLD, p, tab, A._resolve(tab, p))
+    while sim.t_p is None and sim.step < 400:
+        sim.advance()
+        sim.refresh_exterior()
+    sim.coupling.destroy()
+    return sim.t_p
+
+
+def test_peeling_time_trends():
+    """The paper's trends: t_p falls as τ_w rises and as K_ts falls (a faster slip bond)."""
+    t3, t9 = _peeling_time(3.0), _peeling_time(9.0)
+    t9_slip = _peeling_time(9.0, K_ts=3.90)
+    assert t3 is not None and t9 is not None and t9_slip is not None
+    assert t3 > 1.5 * t9 > 1.5 * t9_slip

@@ -109,8 +109,9 @@ class Condensed:
 class InteriorOperator:
     """The cytoplasm's Dirichlet-to-Neumann operator on the moving membrane (rank 0)."""
 
-    def __init__(self, size: float = 0.15, min_quality: float = 0.25):
+    def __init__(self, size: float = 0.15, min_quality: float = 0.25, fine: float | None = None):
         self.size = size
+        self.fine = size if fine is None else fine  # boundary spacing where the shell is fine
         self.min_quality = min_quality
         self.msh = None
         self.remeshes = 0
@@ -129,7 +130,9 @@ class InteriorOperator:
             gmsh.option.setNumber("General.NumThreads", 1)
             gmsh.model.add("interior")
             geo = gmsh.model.geo
-            tags = [geo.addPoint(x, y, 0.0, self.size) for x, y in pts]
+            gap = np.hypot(*(np.roll(pts, -1, axis=0) - pts).T)
+            lc = np.minimum(self.size, np.maximum(gap, np.roll(gap, 1)))
+            tags = [geo.addPoint(x, y, 0.0, h) for (x, y), h in zip(pts, lc)]
             lines = [geo.addLine(tags[k], tags[(k + 1) % len(tags)]) for k in range(len(tags))]
             geo.addPlaneSurface([geo.addCurveLoop(lines)])
             geo.synchronize()

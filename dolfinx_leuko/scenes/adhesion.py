@@ -19,7 +19,8 @@
    in time). The run goes on to t_p + ``after_peeling`` (or ``time.end``), or detachment.
 
 Scene tables: ``[shape] contact_length``; ``[mesh] level``, ``edge``, ``h_cut``,
-``interior_size`` (interior element size, default 0.6 µm), ``interior_tol`` (the interior
+``interior_size`` (interior element size, default 0.6 µm), ``interior_fine`` (the interior's
+boundary spacing where the shell is fine, default 160 nm), ``interior_tol`` (the interior
 operator is rebuilt when the membrane has moved by more than this since it was last built,
 default 10 nm; 0: every step), ``margin`` (fine shell elements
 beyond the contact edges, default 1 µm); ``[time] end`` (s; default: t_p +
@@ -70,6 +71,7 @@ class AdhesionTables(BaseModel):
     edge: float | str = "20 nm"
     h_cut: float | str = "0.1 um"
     interior_size: float | str = "0.6 um"
+    interior_fine: float | str = "160 nm"
     interior_tol: float | str = "10 nm"
     margin: float | str = "1 um"
     end: float | str | None = None
@@ -99,6 +101,8 @@ def _resolve(tab: AdhesionTables, p) -> dict:
                                0.1 * p.cell_radius),
              "interior_size": quantity("mesh.interior_size", tab.interior_size, "cm",
                                        0.02 * p.cell_radius, 0.5 * p.cell_radius),
+             "interior_fine": quantity("mesh.interior_fine", tab.interior_fine, "cm", 1e-7,
+                                       0.5 * p.cell_radius),
              "interior_tol": quantity("mesh.interior_tol", tab.interior_tol, "cm", 0.0,
                                       0.1 * p.cell_radius),
              "margin": quantity("mesh.margin", tab.margin, "cm", 0.0, 2 * p.cell_radius),
@@ -155,7 +159,8 @@ class Adhesion:
         self.data = KineticsData.from_parameters(p, tab.rate_law)
         self.bonds = BondState(self.shell, self.data, R, self.setup.bond_length,
                                reach=self.setup.bond_length)
-        self.interior = InteriorOperator(size=r["interior_size"] / R)
+        self.interior = InteriorOperator(size=r["interior_size"] / R,
+                                         fine=r["interior_fine"] / R)
         self.coupling = ViscousCoupling(self.shell, self.interior, tol=r["interior_tol"] / R)
         self.shell.coupling = self.coupling
         self.x_flow = self._shape()
