@@ -127,7 +127,8 @@ def _roots(kp, km, Nr, Nl):
     # disc = sqrt(b² − 4 K+ c), written so that a huge off-rate does not overflow b²
     disc = b * np.sqrt(np.maximum(1.0 - (4.0 * kp * c / b) / b, 0.0))
     n_minus = 2.0 * c / (b + disc)
-    n_plus = np.where(kp > 0, (b + disc) / (2.0 * np.where(kp > 0, kp, 1.0)), np.inf)
+    with np.errstate(over="ignore"):  # N₊ = ∞ for a vanishing on-rate: the right limit
+        n_plus = np.where(kp > 0, (b + disc) / (2.0 * np.where(kp > 0, kp, 1.0)), np.inf)
     return n_minus, n_plus
 
 

@@ -24,7 +24,8 @@ boundary spacing where the shell is fine, default 160 nm), ``interior_tol`` (the
 operator is rebuilt when the membrane has moved by more than this since it was last built,
 default 10 nm; 0: every step), ``margin`` (fine shell elements
 beyond the contact edges, default 1 µm); ``[time] end`` (s; default: t_p +
-``after_peeling``), ``after_peeling`` (1 s), ``first_step`` (1e-3 s), ``max_step``
+``after_peeling``), ``after_peeling`` (1 s), ``first_step`` (1e-3 s), ``min_step`` (the smallest step the
+bond kinetics may ask for, 1e-6 s; Newton failures cut below it), ``max_step``
 (0.2 s), ``max_change`` (0.02), ``shape_tol`` (per step, default 20 nm), ``flow_tol``
 (default 20 nm), ``fields_every`` (s, 1.0); ``[output] checkpoint_every`` (steps, 10);
 ``[solver] tol``, ``relax`` (the t0 fixed point), ``rate_law``.
@@ -77,6 +78,7 @@ class AdhesionTables(BaseModel):
     end: float | str | None = None
     after_peeling: float | str = "1 s"
     first_step: float | str = "1e-3 s"
+    min_step: float | str = "1e-6 s"
     max_step: float | str = "0.2 s"
     max_change: float = 0.02
     max_log_change: float = 0.1
@@ -109,6 +111,7 @@ def _resolve(tab: AdhesionTables, p) -> dict:
              "end": None if tab.end is None else quantity("time.end", tab.end, "s", 1e-6, 1e5),
              "after_peeling": quantity("time.after_peeling", tab.after_peeling, "s", 0.0, 1e5),
              "first_step": quantity("time.first_step", tab.first_step, "s", 1e-9, 10.0),
+             "min_step": quantity("time.min_step", tab.min_step, "s", 1e-12, 1.0),
              "max_step": quantity("time.max_step", tab.max_step, "s", 1e-8, 1e3),
              "shape_tol": quantity("time.shape_tol", tab.shape_tol, "cm", 1e-8,
                                    0.1 * p.cell_radius),
@@ -226,7 +229,9 @@ class Adhesion:
                             tab.max_log_change)
         if self.end is not None:
             dt = min(dt, self.end - self.t)
-        dt = max(dt, 1e-12)
+        # bonds whose rates exceed 1/min_step (a bond stretched far beyond its rest length)
+        # break within one step of min_step: the exact kinetics step takes that in one go
+        dt = max(dt, min(r["min_step"], self.dt))
         cuts = 0
         reasons = []
         while True:
