@@ -16,7 +16,7 @@ from pathlib import Path
 
 from mpi4py import MPI
 
-from dolfinx_leuko.scene import load_scene_data
+from dolfinx_leuko.scene import load_scene_data, merge_tables
 from dolfinx_leuko.scenes import adhesion
 
 BASE = {"kind": "adhesion", "parameters": {"wall_shear_stress": 6.0},
@@ -37,13 +37,6 @@ CASES = {
 }
 
 
-def merge(a: dict, b: dict) -> dict:
-    out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in a.items()}
-    for k, v in b.items():
-        out[k] = {**out.get(k, {}), **v} if isinstance(v, dict) else v
-    return out
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", default="convergence")
@@ -55,7 +48,7 @@ def main() -> None:
     rows = []
     for group in args.cases.split(","):
         for name, change in CASES[group]:
-            data = merge(BASE, change)
+            data = merge_tables(BASE, change)
             data["name"] = f"{group}-{name}".replace("=", "_")
             scene = load_scene_data(data, f"benchmark {group}/{name}")
             t0 = time.perf_counter()
@@ -86,8 +79,10 @@ def main() -> None:
             lines.append(
                 f"| {r['group']} | {r['case']} | {f(r.get('peeling_time_s'), '.4f')} | "
                 f"{f(r.get('contact_length_t0_um'), '.3f')} | "
-                f"{f(r.get('contact_length_tp_um'), '.3f')} | {f(r.get('shape_ratio_tp'), '.3f')} | "
-                f"{f(r.get('peeling_zone_ratio_tp'), '.4f')} | {f(r.get('bond_tilt_deg_tp'), '.1f')} | "
+                f"{f(r.get('contact_length_tp_um'), '.3f')} | "
+                f"{f(r.get('shape_ratio_tp'), '.3f')} | "
+                f"{f(r.get('peeling_zone_ratio_tp'), '.4f')} | "
+                f"{f(r.get('bond_tilt_deg_tp'), '.1f')} | "
                 f"{r.get('steps', '—')} | {r['wall_s']:.0f} | "
                 f"{f(r.get('force_balance_residual_max'), '.1e')} | "
                 f"{f(r.get('area_error_max'), '.1e')} | {r.get('stopped') or 'ok'} |")

@@ -68,7 +68,7 @@ def one_step(sim, dt, method, tol=1e-10, max_it=40):
             x = u_n[cols].copy()
             V, W = [], []
             r_prev = xt_prev = None
-            for k in range(max_it):
+            for _ in range(max_it):
                 arr = z.getArray()
                 arr[:] = 0.0
                 full = u_n.copy()

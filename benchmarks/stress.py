@@ -21,7 +21,7 @@ from pathlib import Path
 
 from mpi4py import MPI
 
-from dolfinx_leuko.scene import load_scene_data
+from dolfinx_leuko.scene import load_scene_data, merge_tables
 from dolfinx_leuko.scenes import adhesion
 
 P = "parameters"
@@ -52,13 +52,6 @@ CASES = {
     "tau_w=30, mu_c=1": {P: {"wall_shear_stress": 30.0, "cytoplasm_viscosity": 1.0}},
     "B=1e-11, tau_w=15": {P: {"bending_stiffness": 1e-11, "wall_shear_stress": 15.0}},
 }
-
-
-def merge(a: dict, b: dict) -> dict:
-    out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in a.items()}
-    for k, v in b.items():
-        out[k] = {**out.get(k, {}), **v} if isinstance(v, dict) else v
-    return out
 
 
 SOLVER_COLUMNS = ("height_um", "width_um", "area_error", "force_balance_residual",
@@ -93,7 +86,7 @@ def main() -> None:
         if only and name not in only:
             continue
         folder = out / "".join(c if c.isalnum() or c in "=._-" else "_" for c in name)
-        data = merge(base, change)
+        data = merge_tables(base, change)
         data["name"] = folder.name
         t0 = time.perf_counter()
         row = {"case": name}

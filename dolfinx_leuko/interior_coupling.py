@@ -85,7 +85,7 @@ class ViscousCoupling:
         self.interp = RingInterpolation(s, is_v)
 
     def displacement(self) -> np.ndarray:
-        """u at the sorted dofs (n, 2), rank 0 (empty elsewhere)."""
+        """U at the sorted dofs (n, 2), rank 0 (empty elsewhere)."""
         return self.shell.gather("u")[1]
 
     def positions(self, u: np.ndarray):
@@ -140,8 +140,11 @@ class ViscousCoupling:
         return self.comm.bcast(info, root=0)
 
     def _condense(self, cond) -> tuple[np.ndarray, np.ndarray]:
-        """P (interpolation at the interior's boundary nodes) and Pᵀ D P on the shell dofs it
-        touches: (their global indices, the dense block)."""
+        """P and Pᵀ D P on the shell dofs that P touches.
+
+        P interpolates the shell's displacement at the interior's boundary nodes; returns
+        the touched dofs' global indices and the dense block.
+        """
         idx, w = self.interp.weights(cond.sigma)
         used, inv = np.unique(idx.ravel(), return_inverse=True)
         inv = inv.reshape(idx.shape)
@@ -222,7 +225,7 @@ class ViscousCoupling:
 
     # -- the hooks of newton_block ----------------------------------------------------------
     def add_residual(self, b: PETSc.Vec) -> None:
-        """b += K (u − uⁿ)."""
+        """B += K (u − uⁿ)."""
         z = self._z
         arr = z.getArray()
         arr[:] = 0.0
@@ -254,6 +257,7 @@ class ViscousCoupling:
         return self.comm.bcast(val, root=0)
 
     def destroy(self) -> None:
+        """Free the PETSc objects."""
         for obj in (self.K, self._z):
             if obj is not None:
                 obj.destroy()

@@ -120,6 +120,14 @@ def read_toml(path: Path, what: str = "scene") -> dict[str, Any]:
         raise SceneError(f"{path}: not valid TOML: {e}") from None
 
 
+def merge_tables(base: dict[str, Any], change: dict[str, Any]) -> dict[str, Any]:
+    """A scene dictionary with ``change`` laid over ``base`` table by table (a copy)."""
+    out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in base.items()}
+    for k, v in change.items():
+        out[k] = {**out.get(k, {}), **v} if isinstance(v, dict) else v
+    return out
+
+
 def load_scene(path: str | Path | None = None, overrides: list[str] | None = None) -> Scene:
     """Read, override and validate a scene; ``None`` means the default scene.
 

@@ -312,7 +312,6 @@ def test_points_shape_reproduces_the_cap():
 def test_bad_shapes_stop_with_one_line(sets, words, tmp_path):
     import subprocess
     import sys
-
     from pathlib import Path
 
     drag = Path(__file__).resolve().parent.parent / "scenes" / "drag.toml"

@@ -39,8 +39,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 import ufl
-from dolfinx import fem, mesh as dmesh
-
+from dolfinx import fem
+from dolfinx import mesh as dmesh
 
 
 def triangle_quality(x: np.ndarray, cells: np.ndarray) -> np.ndarray:
@@ -119,8 +119,10 @@ class InteriorOperator:
 
     # -- mesh ------------------------------------------------------------------------------
     def build(self, sigma: np.ndarray, points: np.ndarray) -> None:
-        """Mesh the interior of the closed polygon ``points`` (counter-clockwise) whose
-        vertices are the material points ``sigma`` (rank 0 only: gmsh on this rank)."""
+        """Mesh the interior of the closed polygon ``points`` (counter-clockwise).
+
+        Its vertices are the material points ``sigma``; rank 0 only (gmsh runs here).
+        """
         import gmsh
 
         pts = np.asarray(points, dtype=float)
@@ -169,8 +171,10 @@ class InteriorOperator:
 
     def from_arrays(self, x_in: np.ndarray, cells_in: np.ndarray,
                     sigma_in: np.ndarray) -> None:
-        """The DOLFINx mesh (on ``MPI.COMM_SELF``), spaces and forms from vertex arrays;
-        ``sigma_in`` is σ at the boundary vertices and NaN inside."""
+        """The DOLFINx mesh (on ``MPI.COMM_SELF``), spaces and forms from vertex arrays.
+
+        ``sigma_in`` is σ at the boundary vertices and NaN inside.
+        """
         self._x_in, self._cells_in, self._sigma_in = x_in.copy(), cells_in.copy(), sigma_in
         coord = basix.ufl.element("Lagrange", "triangle", 1, shape=(2,))
         self.msh = msh = dmesh.create_mesh(MPI.COMM_SELF, cells_in, x_in, ufl.Mesh(coord))
@@ -186,7 +190,7 @@ class InteriorOperator:
         self.V = V = fem.functionspace(msh, P2)
         self.Q = Q = fem.functionspace(msh, P1)
         u, v = ufl.TrialFunction(V), ufl.TestFunction(V)
-        p, q = ufl.TrialFunction(Q), ufl.TestFunction(Q)
+        q = ufl.TestFunction(Q)
         eps = lambda w: ufl.sym(ufl.grad(w))  # noqa: E731
         self._forms = (fem.form(2.0 * ufl.inner(eps(u), eps(v)) * ufl.dx),
                        fem.form(-q * ufl.div(u) * ufl.dx),
@@ -227,8 +231,11 @@ class InteriorOperator:
         return np.sort(self._bsigma)
 
     def move(self, positions) -> float:
-        """Move the mesh: boundary vertices to ``positions(σ) -> (n, 2)``, the interior by
-        harmonic extension. Returns the minimum triangle quality after the move."""
+        """Move the mesh and return the minimum triangle quality after the move.
+
+        The boundary vertices go to ``positions(σ) -> (n, 2)``, the interior vertices by
+        harmonic extension.
+        """
         x = self.msh.geometry.x
         d_b = positions(self._bsigma) - x[self._bnodes, :2]
         d = harmonic_extension(x[:, :2], self._cells, self._bnodes, d_b)
@@ -262,8 +269,10 @@ class InteriorOperator:
         return A, B, c
 
     def fields(self, boundary_velocity: np.ndarray) -> tuple[fem.Function, fem.Function]:
-        """The interior velocity and pressure (zero mean) for boundary data (2 n_b) of the
-        last :meth:`condensed` call."""
+        """The interior velocity and pressure (zero mean) for boundary data (2 n_b).
+
+        On the mesh of the last :meth:`condensed` call.
+        """
         V, Q = self.V, self.Q
         nv = 2 * V.dofmap.index_map.size_local
         x = np.zeros(nv + Q.dofmap.index_map.size_local + 1)

@@ -33,8 +33,10 @@ def validate(scene: Scene) -> dict:
 
 
 def run(scene: Scene, out: Path, comm, resume: Path | None = None) -> dict:
-    """Run a validated scene; returns its summary. ``resume``: a run folder with a
-    checkpoint (kinds that write checkpoints: adhesion)."""
+    """Run a validated scene; returns its summary.
+
+    ``resume``: a run folder with a checkpoint (the kinds that write them: adhesion).
+    """
     if scene.kind not in RUNNERS:
         avail = ", ".join(RUNNERS) or "none"
         raise SceneError(

@@ -18,17 +18,22 @@
 3. t_p: N_b at the trailing end of the bonded zone reaches N_bc (log-linear interpolation
    in time). The run goes on to t_p + ``after_peeling`` (or ``time.end``), or detachment.
 
-Scene tables: ``[shape] contact_length``; ``[mesh] level``, ``edge``, ``h_cut``,
-``interior_size`` (interior element size, default 0.6 µm), ``interior_fine`` (the interior's
-boundary spacing where the shell is fine, default 160 nm), ``interior_tol`` (the interior
-operator is rebuilt when the membrane has moved by more than this since it was last built,
-default 10 nm; 0: every step), ``margin`` (fine shell elements
-beyond the contact edges, default 1 µm); ``[time] end`` (s; default: t_p +
-``after_peeling``), ``after_peeling`` (1 s), ``first_step`` (1e-3 s), ``min_step`` (the smallest step the
-bond kinetics may ask for, 1e-6 s; Newton failures cut below it), ``max_step``
-(0.2 s), ``max_change`` (0.02), ``shape_tol`` (per step, default 20 nm), ``flow_tol``
-(default 20 nm), ``fields_every`` (s, 1.0); ``[output] checkpoint_every`` (steps, 10);
-``[solver] tol``, ``relax`` (the t0 fixed point), ``rate_law``.
+Scene tables (all lengths and times may be strings with units):
+
+- ``[shape] contact_length`` (default ``parameters.initial_contact_length``);
+- ``[mesh] level`` (exterior flow), ``edge`` (shell elements at the contact, 20 nm),
+  ``h_cut`` (0.1 µm), ``margin`` (fine shell elements beyond the contact edges, 1 µm),
+  ``interior_size`` (interior elements, 0.6 µm), ``interior_fine`` (the interior's boundary
+  spacing where the shell is fine, 160 nm), ``interior_tol`` (the interior operator is rebuilt
+  when the membrane has moved by more than this since it was last built, 10 nm; 0: every
+  step);
+- ``[time] end`` (default t_p + ``after_peeling``), ``after_peeling`` (1 s), ``first_step``
+  (1e-3 s), ``min_step`` (the smallest step the bond kinetics may ask for, 1e-6 s; Newton
+  failures cut below it), ``max_step`` (0.2 s), ``max_change`` (of N_b0 per step, 0.02),
+  ``max_log_change`` (of ln N_b per step where bonds decay, 0.1), ``shape_tol`` (membrane
+  motion per step, 20 nm), ``flow_tol`` (20 nm), ``fields_every`` (1 s), ``max_steps``;
+- ``[output] checkpoint_every`` (steps, 10);
+- ``[solver] tol``, ``relax`` (the t0 fixed point), ``rate_law`` (``dembo`` or ``bell``).
 """
 
 from __future__ import annotations
@@ -38,8 +43,6 @@ import os
 import sys
 import time
 from pathlib import Path
-
-from mpi4py import MPI
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -54,7 +57,6 @@ from dolfinx_leuko.problems.interior_operator import InteriorOperator
 from dolfinx_leuko.scene import Scene, SceneError, describe_error
 from dolfinx_leuko.scenes.equilibrium import solve_equilibrium
 from dolfinx_leuko.solvers import SolverError
-
 
 # Newton's absolute tolerance on the shell's nodal forces (units B/R_c²: the drag on the
 # cell is ~1 in these units). The coupled term's large entries (D/Δt) set a round-off floor
@@ -287,8 +289,11 @@ class Adhesion:
                 "cut_reasons": reasons, **info}
 
     def refresh_exterior(self) -> bool:
-        """Recompute the exterior flow if the shape moved by more than ``flow_tol`` since
-        the last flow solve (after the step's diagnostics: it acts from the next step)."""
+        """Recompute the exterior flow if the shape moved by more than ``flow_tol``.
+
+        Measured since the last flow solve; called after the step's diagnostics, so the new
+        traction acts from the next step.
+        """
         c = time.perf_counter()
         moved = float(np.abs(self.x_new - self.x_flow).max())
         done = moved > self.r["flow_tol"] / self.R
@@ -312,9 +317,11 @@ class Adhesion:
 
 
 def contact_run(s: np.ndarray, bonded: np.ndarray) -> np.ndarray:
-    """The contact: the unbroken run of bonded dofs (sorted by σ) around the ring's bottom
-    σ = 0 (isolated patches that form where the membrane crosses the bond length elsewhere
-    join it only when they connect)."""
+    """The contact: the unbroken run of bonded dofs (sorted by σ) around σ = 0.
+
+    Isolated patches that form where the membrane crosses the bond length elsewhere join it
+    only when they connect.
+    """
     out = np.zeros_like(bonded)
     if not bonded.any():
         return out
