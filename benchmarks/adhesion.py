@@ -22,7 +22,8 @@ from dolfinx_leuko.scenes import adhesion
 BASE = {"kind": "adhesion", "parameters": {"wall_shear_stress": 6.0},
         "time": {"after_peeling": "0 s"}}
 
-FINE = {"mesh": {"edge": "10 nm", "level": 1, "interior_size": "0.3 um"},
+FINE = {"mesh": {"edge": "10 nm", "level": 1, "interior_size": "0.3 um",
+                 "interior_fine": "80 nm"},
         "time": {"max_change": 0.01, "max_log_change": 0.05, "shape_tol": "10 nm",
                  "flow_tol": "10 nm", "after_peeling": "0 s"}}
 
