@@ -56,7 +56,8 @@ def main() -> None:
             try:
                 s = adhesion.run(scene, out / data["name"], comm)
                 row = {k: s.get(k) for k in ("peeling_time_s", "contact_length_t0_um",
-                                             "contact_length_tp_um", "shape_ratio_tp",
+                                             "contact_length_tp_um", "wall_contact_length_tp_um",
+                                             "shape_ratio_tp",
                                              "peeling_zone_ratio_tp", "bond_tilt_deg_tp",
                                              "steps", "force_balance_residual_max",
                                              "area_error_max", "stopped")}
@@ -69,9 +70,9 @@ def main() -> None:
     if comm.rank == 0:
         out.mkdir(parents=True, exist_ok=True)
         (out / "adhesion.json").write_text(json.dumps(rows, indent=2, default=str))
-        lines = ["| group | case | t_p (s) | L_c(t0) (µm) | L_c(t_p) (µm) | H/W(t_p) | δ/L_c(t_p) "
-                 "| tilt(t_p) | steps | wall (s) | balance max | area max | ended |",
-                 "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        lines = ["| group | case | t_p (s) | L_c(t0) (µm) | L_c(t_p) (µm) | wall contact(t_p) (µm) "
+                 "| H/W(t_p) | δ/L_c(t_p) | tilt(t_p) | steps | wall (s) | balance max | area max "
+                 "| ended |", "|---" * 14 + "|"]
 
         def f(v, fmt):
             return "—" if v is None else format(v, fmt)
@@ -81,6 +82,7 @@ def main() -> None:
                 f"| {r['group']} | {r['case']} | {f(r.get('peeling_time_s'), '.4f')} | "
                 f"{f(r.get('contact_length_t0_um'), '.3f')} | "
                 f"{f(r.get('contact_length_tp_um'), '.3f')} | "
+                f"{f(r.get('wall_contact_length_tp_um'), '.3f')} | "
                 f"{f(r.get('shape_ratio_tp'), '.3f')} | "
                 f"{f(r.get('peeling_zone_ratio_tp'), '.4f')} | "
                 f"{f(r.get('bond_tilt_deg_tp'), '.1f')} | "

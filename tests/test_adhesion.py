@@ -187,13 +187,16 @@ def _peeling_time(tau_w, K_ts=3.96):
     while sim.t_p is None and sim.step < 400:
         sim.advance()
         sim.refresh_exterior()
+    contact = A.wall_contact_length(sim.shell, sim.setup.bond_length)
     sim.coupling.destroy()
-    return sim.t_p
+    return sim.t_p, contact
 
 
 def test_peeling_time_trends():
-    """The paper's trends: t_p falls as τ_w rises and as K_ts falls (a faster slip bond)."""
-    t3, t9 = _peeling_time(3.0), _peeling_time(9.0)
-    t9_slip = _peeling_time(9.0, K_ts=3.90)
+    """The paper's trends: t_p falls as τ_w rises and as K_ts falls (a faster slip bond);
+    the contact at t_p grows with τ_w."""
+    (t3, c3), (t9, c9) = _peeling_time(3.0), _peeling_time(9.0)
+    t9_slip, _ = _peeling_time(9.0, K_ts=3.90)
     assert t3 is not None and t9 is not None and t9_slip is not None
     assert t3 > 1.5 * t9 > 1.5 * t9_slip
+    assert c9 > 1.2 * c3

@@ -160,6 +160,8 @@ class Writer:
             "detachment_time_s": sim.detached,
             "contact_length_t0_um": float(first["contact_length_um"]),
             "contact_length_tp_um": get(tp, "contact_length_um"),
+            "wall_contact_length_t0_um": float(first["wall_contact_length_um"]),
+            "wall_contact_length_tp_um": get(tp, "wall_contact_length_um"),
             "shape_ratio_t0": float(first["shape_ratio"]),
             "shape_ratio_tp": get(tp, "shape_ratio"),
             "peeling_zone_ratio_t0": float(first["tension_zone_ratio"]),

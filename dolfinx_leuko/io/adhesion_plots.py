@@ -51,6 +51,8 @@ def plot_all(out: Path, rows: list[dict], snapshots: list, sim) -> None:
     # time courses
     t = np.array([r["t_s"] for r in rows])
     fig, axs = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
+    axs[0, 0].plot(t, [r["wall_contact_length_um"] for r in rows], "C2--",
+                   label="within 1.2 L_b of the wall")
     for a, key, lab in ((axs[0, 0], "contact_length_um", "L_c (µm)"),
                         (axs[0, 1], "shape_ratio", "H_c/W_c"),
                         (axs[1, 0], "tension_zone_ratio", "δ/L_c"),
@@ -60,6 +62,8 @@ def plot_all(out: Path, rows: list[dict], snapshots: list, sim) -> None:
         a.grid(alpha=0.3)
         if tp is not None:
             a.axvline(tp, color="C3", ls=":", lw=0.8)
+    axs[0, 0].plot([], [], "C0", label="bonded (N_b ≥ N_bc)")
+    axs[0, 0].legend(fontsize=8)
     for a in axs[1]:
         a.set_xlabel("t (s)")
     fig.tight_layout()
@@ -75,7 +79,9 @@ def plot_all(out: Path, rows: list[dict], snapshots: list, sim) -> None:
         if not bonded.any():
             continue
         x0 = x[np.flatnonzero(bonded)[0]]
-        near = (x > x0 - 0.3) & (x < x0 + 0.3)
+        # the lower membrane near the trailing edge P_c (within 5 L_b of the wall)
+        near = np.flatnonzero((x > x0 - 0.15) & (x < x0 + 0.3) & (y < 5 * L_b))
+        near = near[np.argsort(x[near], kind="stable")]
         axs[0].plot((x[near] - x0) * R_um, y[near] / L_b, color=c, label=f"{label} = {tt:.3g} s")
         axs[1].semilogy((x[near] - x0) * R_um, np.maximum(N[near] / nb0, 1e-6), color=c)
     axs[0].set_ylabel("Y / L_b")

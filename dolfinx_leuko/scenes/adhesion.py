@@ -339,6 +339,20 @@ def contact_run(s: np.ndarray, bonded: np.ndarray) -> np.ndarray:
     return out
 
 
+WALL_CONTACT_GAP = 1.2  # the membrane touches the wall where it is within 1.2 L_b of it
+
+
+def wall_contact_length(shell, bond_length: float) -> float:
+    """The length (in x) of the membrane within 1.2 L_b of the wall, around the bottom.
+
+    The contact one sees: bonded or not (the flow presses the downstream membrane onto the
+    wall's repulsion, where no bond forms). Units of R_c.
+    """
+    xs = shell.comm.bcast(shell.shape(), root=0)
+    run = contact_run(xs[:, 0], xs[:, 2] < WALL_CONTACT_GAP * bond_length)
+    return float(np.ptp(xs[run, 1])) if run.any() else 0.0
+
+
 def diagnostics(sim: Adhesion, extra: dict) -> dict:
     """The §2.6 diagnostics of the current state (CGS; lengths in µm)."""
     from dolfinx_leuko.scenes.equilibrium import _applied_fluid_resultant
@@ -389,7 +403,9 @@ def diagnostics(sim: Adhesion, extra: dict) -> dict:
     tau = p.wall_shear_stress
     fr = sim.flow_result
     out.update({
-        "contact_length_um": lc * R * 1e4, "height_um": d["height"] * R * 1e4,
+        "contact_length_um": lc * R * 1e4,
+        "wall_contact_length_um": wall_contact_length(shell, sim.setup.bond_length) * R * 1e4,
+        "height_um": d["height"] * R * 1e4,
         "width_um": d["width"] * R * 1e4, "shape_ratio": d["height"] / d["width"],
         "tension_zone_um": delta * R * 1e4,
         "tension_zone_ratio": delta / lc if lc > 0 else float("nan"),
