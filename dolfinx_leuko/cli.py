@@ -93,7 +93,7 @@ def cmd_study(args) -> int:
 
     path = Path(args.study)
     out = Path(args.out or Path("results") / path.stem)
-    rows = run_study(path, out, args.set, dry_run=args.dry_run)
+    rows = run_study(path, out, args.set, dry_run=args.dry_run, tiny=args.tiny)
     return 1 if any(r["error"] for r in rows) else 0
 
 
@@ -151,6 +151,9 @@ def build_parser() -> argparse.ArgumentParser:
     study = sub.add_parser("study", help="run a parameter study (a sweep of scenes)")
     study.add_argument("study", help="study TOML file")
     study.add_argument("--out", help="output folder (default results/<study name>)")
+    study.add_argument("--tiny", action="store_true",
+                       help="only the first and last value of the first swept key and the "
+                            "first of the others (a quick check)")
     study.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                        help="override a value of the base scene")
     study.add_argument("--dry-run", action="store_true", help="list the scenes, run none")

@@ -34,7 +34,8 @@ from dolfinx_leuko.scene import SceneError, apply_overrides, load_scene_data, re
 
 PLOTTED = ("drag_force_dyn", "torque_dyn_cm", "peak_cell_shear_ratio",
            "pressure_drop_cell_dyn_cm2", "shape_ratio", "tension_zone_ratio", "bond_tilt_deg",
-           "first_rupture_time_s", "peeling_time_s", "contact_length_tp_um")
+           "first_rupture_time_s", "peeling_time_s", "contact_length_tp_um",
+           "wall_contact_length_tp_um", "shape_ratio_tp", "peeling_zone_ratio_tp")
 
 
 class StudyFile(BaseModel):
@@ -51,8 +52,13 @@ def _format(v) -> str:
     return str(v).replace(" ", "").replace("/", "_")
 
 
-def expand(path: Path, overrides: list[str] | None = None) -> tuple[StudyFile, list[dict]]:
-    """The study and its scenes: a list of {"name", "values", "data"} (grid over the sweep)."""
+def expand(path: Path, overrides: list[str] | None = None,
+           tiny: bool = False) -> tuple[StudyFile, list[dict]]:
+    """The study and its scenes: a list of {"name", "values", "data"} (grid over the sweep).
+
+    ``tiny``: only the first and last value of the first swept key and the first value of
+    the others (a quick check that a study runs).
+    """
     raw = read_toml(path, "study")
     try:
         study = StudyFile.model_validate(raw)
@@ -72,6 +78,10 @@ def expand(path: Path, overrides: list[str] | None = None) -> tuple[StudyFile, l
     for k in keys:
         if not study.sweep[k]:
             raise SceneError(f"{path}: sweep '{k}' has no values")
+    if tiny and keys:
+        first = study.sweep[keys[0]]
+        study.sweep = {keys[0]: [first[0], first[-1]] if len(first) > 1 else first[:1],
+                       **{k: study.sweep[k][:1] for k in keys[1:]}}
     scenes = []
     stem = study.name or path.stem
     for combo in itertools.product(*(study.sweep[k] for k in keys)) if keys else [()]:
@@ -85,11 +95,12 @@ def expand(path: Path, overrides: list[str] | None = None) -> tuple[StudyFile, l
 
 
 def run_study(path: Path, out: Path, overrides: list[str] | None = None,
-              dry_run: bool = False, comm: MPI.Comm = MPI.COMM_WORLD) -> list[dict]:
+              dry_run: bool = False, comm: MPI.Comm = MPI.COMM_WORLD,
+              tiny: bool = False) -> list[dict]:
     """Run every scene of a study on sub-communicators; write ``study.csv`` and plots."""
     from dolfinx_leuko import scenes as kinds
 
-    study, items = expand(path, overrides)
+    study, items = expand(path, overrides, tiny=tiny)
     # validate every scene before running any
     for it in items:
         it["scene"] = load_scene_data(it["data"], it["source"])
@@ -200,6 +211,7 @@ def plot_study(out: Path, rows: list[dict], keys: list[str]) -> None:
     fig.savefig(out / "study.png", dpi=110)
     plt.close(fig)
     _plot_shapes(out, rows, k0)
+    _plot_histories(out, rows, k0)
 
 
 def _plot_shapes(out: Path, rows: list[dict], key: str) -> None:
@@ -207,7 +219,15 @@ def _plot_shapes(out: Path, rows: list[dict], key: str) -> None:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    shapes = [(r, out / r["scene"] / "shape.csv") for r in rows]
+    def shape_file(r):
+        """The scene's shape: shape.csv, or an adhesion run's shape at t_p."""
+        f = out / r["scene"] / "shape.csv"
+        if not f.exists():
+            at_tp = sorted((out / r["scene"] / "fields").glob("shape_*_tp.csv"))
+            f = at_tp[0] if at_tp else f
+        return f
+
+    shapes = [(r, shape_file(r)) for r in rows]
     shapes = [(r, f) for r, f in shapes if f.exists() and not r["error"]]
     if not shapes:
         return
@@ -225,4 +245,36 @@ def _plot_shapes(out: Path, rows: list[dict], key: str) -> None:
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "shapes.png", dpi=120)
+    plt.close(fig)
+
+
+def _plot_histories(out: Path, rows: list[dict], key: str) -> None:
+    """Time courses of the scenes that wrote a history.csv (like the paper's Fig 9)."""
+    import matplotlib.pyplot as plt
+    import pandas as pd
+
+    runs = [(r, out / r["scene"] / "history.csv") for r in rows if not r["error"]]
+    runs = [(r, f) for r, f in runs if f.exists()]
+    if not runs:
+        return
+    cols = (("contact_length_um", "L_c, bonded (µm)"),
+            ("wall_contact_length_um", "contact with the wall (µm)"),
+            ("tension_zone_ratio", "δ/L_c"), ("shape_ratio", "H_c/W_c"))
+    fig, axes = plt.subplots(1, len(cols), figsize=(4.2 * len(cols), 3.6))
+    for r, f in runs:
+        d = pd.read_csv(f)
+        for ax, (c, _) in zip(axes, cols):
+            if c in d:
+                ax.plot(d["t_s"], d[c], label=f"{key.split('.')[-1]} = {r[key]}")
+        tp = r.get("peeling_time_s")
+        for ax in axes:
+            if tp is not None and isinstance(tp, float) and math.isfinite(tp):
+                ax.axvline(tp, color="0.6", ls=":", lw=0.8)
+    for ax, (_, lab) in zip(axes, cols):
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel(lab)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "histories.png", dpi=110)
     plt.close(fig)

@@ -1,6 +1,7 @@
 """Studies: grid expansion, sub-communicator groups, one row per scene, failures kept."""
 
 import csv
+from pathlib import Path
 
 from mpi4py import MPI
 
@@ -58,3 +59,37 @@ def test_study_rows_and_failures(tmp_path_factory):
     # the groups: on 2 ranks two scenes ran at a time
     assert {int(r["group"]) for r in rows} == set(range(min(comm.size, 4)))
     assert (tmp / "out" / "study.png").exists()
+
+
+TINY = {
+    "drag": ["mesh.level=0"],
+    "equilibrium": ["mesh.level=0", 'mesh.edge="40 nm"', "solver.tol=1e-6"],
+    "adhesion": ['shape.contact_length="1.5 um"', 'mesh.edge="40 nm"', 'mesh.margin="0.3 um"',
+                 "time.max_steps=3", 'time.first_step="0.01 s"', 'time.fields_every="10 s"'],
+}
+STUDIES = sorted((Path(__file__).resolve().parent.parent / "studies").glob("*.toml"))
+
+
+@pytest.mark.parallel
+@pytest.mark.parametrize("path", STUDIES, ids=[p.stem for p in STUDIES])
+def test_every_study_runs_tiny(path, tmp_path_factory):
+    """Each study of studies/ at a tiny size: every scene runs, one row each, and the rows
+    obey the balance laws (drag linear in τ_w; the adhesion steps balanced, area kept)."""
+    comm = MPI.COMM_WORLD
+    study, items = expand(path, tiny=True)
+    kind = items[0]["data"]["kind"]
+    tmp = comm.bcast(tmp_path_factory.mktemp("tiny") if comm.rank == 0 else None, root=0)
+    run_study(path, tmp, TINY[kind], comm=comm, tiny=True)
+    comm.Barrier()
+    with (tmp / "study.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == len(items)
+    assert all(not r["error"] for r in rows), [r["error"] for r in rows]
+    if kind == "adhesion":
+        for r in rows:
+            assert float(r["force_balance_residual_max"]) < 1e-6
+            assert float(r["area_error_max"]) < 1e-9
+    keys = list(study.sweep)
+    if kind == "drag" and keys[0] == "parameters.wall_shear_stress" and len(rows) == 2:
+        a, b = (float(r["drag_force_dyn"]) / float(r[keys[0]]) for r in rows)
+        assert a == pytest.approx(b, rel=1e-3)
