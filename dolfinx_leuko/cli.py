@@ -159,10 +159,25 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--dry-run", action="store_true", help="list the scenes, run none")
 
     sub.add_parser("params", help="the parameter registry")
-    for name in ("report", "fit"):
-        p = sub.add_parser(name, help=f"{name} (not in this version)")
-        p.add_argument("rest", nargs=argparse.REMAINDER)
+    report = sub.add_parser("report", help="the paper's numbers beside ours (Markdown, HTML)")
+    report.add_argument("folders", nargs="+", help="run or study folders to read")
+    report.add_argument("--out", default="results/report", help="where report.md goes")
+    p = sub.add_parser("fit", help="fit (not in this version)")
+    p.add_argument("rest", nargs=argparse.REMAINDER)
     return ap
+
+
+def cmd_report(args) -> int:
+    """Write the comparison report of the runs below the given folders."""
+    from dolfinx_leuko.io.report import write
+
+    missing = [f for f in args.folders if not Path(f).is_dir()]
+    if missing:
+        raise UsageError(f"report: no such folder: {', '.join(missing)}")
+    if MPI.COMM_WORLD.rank == 0:
+        path = write(Path(args.out), [Path(f) for f in args.folders])
+        print(f"leuko: report -> {path} (and report.html)")
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -181,6 +196,8 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_study(args)
         if args.command == "params":
             return cmd_params(args)
+        if args.command == "report":
+            return cmd_report(args)
         raise UsageError(f"'{args.command}' is not available in this version of dolfinx_leuko")
     except (SceneError, ParameterError, UsageError) as e:
         return _err(str(e))

@@ -1,0 +1,324 @@
+"""``./leuko report DIR...``: the paper's stated numbers beside ours, with the figures.
+
+Reads every ``summary.json`` (one scene run) and ``study.csv`` (a study) below the given
+folders, picks for each of the paper's statements the runs that speak to it (by scene kind and
+parameters), and writes ``report.md`` and ``report.html`` to ``--out``: one row per statement
+with the paper's value, ours, where ours comes from (the run folder, its scene file and the
+commit that computed it) and a verdict. A statement that no run speaks to says so.
+"""
+
+from __future__ import annotations
+
+import csv
+import html
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+TABLE1 = {"receptor_density": 3e10, "ligand_density": 3e10, "bending_stiffness": 1.15e-9,
+          "cytoplasm_viscosity": 100.0, "transition_stiffness": 3.96}
+
+
+@dataclass
+class Run:
+    """One scene run: its summary and where it is."""
+
+    path: Path
+    summary: dict
+
+    @property
+    def kind(self) -> str:
+        """The scene kind."""
+        return self.summary.get("kind", "")
+
+    @property
+    def params(self) -> dict:
+        """The run's parameters (CGS)."""
+        return self.summary.get("parameters", {})
+
+    def source(self) -> str:
+        """Where the number comes from: the folder and the commit."""
+        prov = self.summary.get("provenance", {})
+        commit = str(prov.get("commit", "?"))[:10] + ("+" if prov.get("dirty") else "")
+        return f"`{self.path}` (scene.toml, commit {commit})"
+
+    def is_table1(self, *except_keys: str) -> bool:
+        """Whether the run has the Table 1 values (but for ``except_keys``)."""
+        return all(abs(self.params.get(k, v) - v) <= 1e-9 * abs(v) for k, v in TABLE1.items()
+                   if k not in except_keys)
+
+
+@dataclass
+class Row:
+    """One statement of the paper."""
+
+    what: str
+    paper: str
+    ours: str = "no run here speaks to it"
+    source: str = ""
+    verdict: str = "—"
+    notes: str = ""
+
+
+@dataclass
+class Collection:
+    """All runs and studies below some folders."""
+
+    runs: list[Run] = field(default_factory=list)
+    studies: list[tuple[Path, list[dict]]] = field(default_factory=list)
+    figures: list[Path] = field(default_factory=list)
+
+    @classmethod
+    def scan(cls, folders: list[Path]) -> Collection:
+        """Every summary.json and study.csv below ``folders``."""
+        c = cls()
+        for top in folders:
+            for f in sorted(Path(top).rglob("summary.json")):
+                try:
+                    s = json.loads(f.read_text())
+                except (OSError, json.JSONDecodeError):
+                    continue
+                if s.get("dry_run"):
+                    continue
+                c.runs.append(Run(f.parent, s))
+            for f in sorted(Path(top).rglob("study.csv")):
+                with f.open() as fh:
+                    c.studies.append((f.parent, list(csv.DictReader(fh))))
+            c.figures += sorted(Path(top).rglob("study.png")) + sorted(
+                Path(top).rglob("histories.png"))
+        return c
+
+    def of(self, kind: str) -> list[Run]:
+        """The runs of a kind that did not stop early."""
+        return [r for r in self.runs if r.kind == kind and not r.summary.get("stopped")]
+
+
+def _num(v) -> float | None:
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
+
+
+def _tau(r: Run) -> float:
+    return float(r.params.get("wall_shear_stress", float("nan")))
+
+
+def _unique(runs: list[Run], key) -> list[Run]:
+    """One run per value of ``key(run)`` (the first found), sorted by that value."""
+    seen: dict = {}
+    for r in runs:
+        seen.setdefault(key(r), r)
+    return [seen[k] for k in sorted(seen)]
+
+
+def build_rows(c: Collection) -> list[Row]:
+    """The paper's statements (DESIGN.md §5) with our numbers."""
+    rows = []
+    adh = c.of("adhesion")
+    drag = c.of("drag")
+    # N_b0
+    r = Row("initial bond density N_b0 (eq 10), N_r = N_l = 3e10 cm⁻²", "1.3e10 cm⁻²")
+    cand = [x for x in c.runs if "initial_bond_density_cm2" in x.summary and x.is_table1()]
+    if cand:
+        v = cand[0].summary["initial_bond_density_cm2"]
+        r.ours, r.source = f"{v:.4g} cm⁻²", cand[0].source()
+        r.verdict = "agrees" if abs(v - 1.3e10) / 1.3e10 < 0.05 else "differs"
+    rows.append(r)
+    # peak shear on the cell
+    r = Row("peak shear stress on the cell τ_max/τ_w (t0)", "≈ 2.5")
+    cand = [x for x in drag if "peak_cell_shear_ratio" in x.summary]
+    if cand:
+        v = [x.summary["peak_cell_shear_ratio"] for x in cand]
+        r.ours = f"{min(v):.2f}–{max(v):.2f} ({len(v)} drag runs)"
+        r.source = cand[0].source()
+        r.verdict = "agrees" if min(abs(np.array(v) - 2.5)) < 0.5 else "differs"
+        r.notes = ("our rigid t0 cap protrudes further into the flow than the flattened "
+                   "cells of the paper; an aspect-0.3 ellipse gives ≈ 1.9")
+    rows.append(r)
+    # pressure difference
+    r = Row("pressure difference over the cell, τ_w = 3–9 dyn/cm²", "14–45 dyn/cm²")
+    cand = sorted([x for x in drag if "pressure_difference_cell_dyn_cm2" in x.summary
+                   and 2.9 <= _tau(x) <= 9.1], key=_tau)
+    if cand:
+        lo, hi = (cand[0].summary["pressure_difference_cell_dyn_cm2"],
+                  cand[-1].summary["pressure_difference_cell_dyn_cm2"])
+        r.ours = (f"{lo:.1f} (τ_w = {_tau(cand[0]):g}) – {hi:.1f} (τ_w = {_tau(cand[-1]):g}) "
+                  f"dyn/cm² (max − min on the cell surface)")
+        r.source = cand[0].source()
+        r.verdict = "agrees" if lo > 0.5 * 14 and hi < 2 * 45 else "differs"
+    rows.append(r)
+    # drag force range
+    r = Row("drag force F_s on the adhered cell, τ_w = 3–9", "1.3–2.3e-5 dyn; F_s/τ_w falls "
+            "with τ_w")
+    cand = _unique([x for x in adh if x.is_table1() and 2.9 <= _tau(x) <= 9.1], _tau)
+    key = "drag_force_tp_dyn"
+    if not cand:
+        cand = _unique([x for x in c.of("equilibrium") if 2.9 <= _tau(x) <= 9.1], _tau)
+        key = "drag_force_dyn"
+    if cand:
+        f = [(_tau(x), x.summary.get(key)) for x in cand if x.summary.get(key)]
+        r.ours = ", ".join(f"{v:.3g} (τ_w {t:g})" for t, v in f) + " dyn"
+        per = [v / t for t, v in f]
+        falls = all(b < a for a, b in zip(per, per[1:])) if len(per) > 1 else None
+        r.notes = f"F_s/τ_w {'falls' if falls else 'does not fall'} with τ_w" if len(
+            per) > 1 else ""
+        r.source = cand[0].source()
+        r.verdict = "agrees" if all(0.5e-5 < v < 5e-5 for _, v in f) and falls else "partly"
+    rows.append(r)
+    # Goldman
+    r = Row("2D ring drag against the 3D sphere (Goldman, Cox & Brenner)",
+            "the sphere's drag is much larger (Fig 6)")
+    cand = [x for x in drag if x.summary.get("goldman_drag_force_dyn")]
+    if cand:
+        ratios = [x.summary["drag_force_dyn"] / x.summary["goldman_drag_force_dyn"]
+                  for x in cand]
+        r.ours = f"F_s(ring)/F(sphere) = {min(ratios):.2f}–{max(ratios):.2f}"
+        r.source = cand[0].source()
+        r.verdict = "agrees" if max(ratios) < 1 else "differs"
+    rows.append(r)
+    # Fig 7 minimum
+    r = Row("F_s/τ_w against H_c/W_c (rigid cells, Fig 7)", "minimum near H_c/W_c ≈ 0.2")
+    for folder, srows in c.studies:
+        if not srows or "shape_ratio" not in srows[0] or "drag_force_dyn" not in srows[0]:
+            continue
+        groups: dict = {}
+        for s in srows:
+            if s.get("error"):
+                continue
+            groups.setdefault(s.get("parameters.channel_height", ""), []).append(
+                (_num(s["shape_ratio"]), _num(s["drag_force_dyn"])
+                 / (_num(s.get("parameters.wall_shear_stress")) or 6.0)))
+        mins = []
+        for d, pts in groups.items():
+            pts = sorted(p for p in pts if p[0] is not None and p[1] is not None)
+            if len(pts) > 2:
+                mins.append((d, min(pts, key=lambda p: p[1])[0]))
+        if mins:
+            r.ours = "minimum at H_c/W_c = " + ", ".join(f"{m:.2f} (D = {d})" for d, m in mins)
+            r.source = f"`{folder}` (study.csv)"
+            r.verdict = "agrees" if all(0.1 <= m <= 0.35 for _, m in mins) else "differs"
+            break
+    rows.append(r)
+    # t_p at τ_w = 6
+    r = Row("peeling time t_p at τ_w = 6 dyn/cm² (Table 1)", "3.8 s")
+    cand = [x for x in adh if x.is_table1() and abs(_tau(x) - 6) < 1e-9
+            and x.summary.get("peeling_time_s")]
+    if cand:
+        v = cand[0].summary["peeling_time_s"]
+        r.ours, r.source = f"{v:.3f} s", cand[0].source()
+        r.verdict = "agrees" if abs(v - 3.8) / 3.8 < 0.25 else "differs"
+        r.notes = ("the trailing-edge bonds are stretched by ≈ 13 nm at t0 (the bending "
+                   "boundary layer, resolved at 20 nm), so they break at ≈ 3 K−0, and faster "
+                   "as the edge weakens; t_p is then short against the cell's viscous time "
+                   "μ_c R³/B = 5.6 s, so the cell barely deforms before t_p")
+    rows.append(r)
+    # δ/L_c and tilt
+    for what, paper, key, lo, hi in (
+            ("peeling zone δ/L_c", "2–4 %", "peeling_zone_ratio_tp", 0.02, 0.04),
+            ("mean bond tilt θ", "45.5–65°", "bond_tilt_deg_tp", 45.5, 65.0)):
+        r = Row(f"{what} at t_p, τ_w = 3–9", paper)
+        cand = _unique([x for x in adh if x.is_table1() and 2.9 <= _tau(x) <= 9.1
+                        and x.summary.get(key) is not None], _tau)
+        if cand:
+            v = [x.summary[key] for x in cand]
+            fmt = (lambda a: f"{100 * a:.1f} %") if "ratio" in key else (lambda a: f"{a:.1f}°")
+            r.ours = ", ".join(f"{fmt(a)} (τ_w {_tau(x):g})" for a, x in zip(v, cand))
+            r.source = cand[0].source()
+            r.verdict = "agrees" if all(0.8 * lo <= a <= 1.2 * hi for a in v) else "differs"
+        rows.append(r)
+    # trends over studies of adhesion runs
+    r = Row("t_p against τ_w (3 → 6 → 9)", "falls")
+    cand = _unique([x for x in adh if x.is_table1() and x.summary.get("peeling_time_s")],
+                   _tau)
+    taus = sorted({_tau(x) for x in cand})
+    if len(taus) > 1:
+        tp = [next(x for x in cand if _tau(x) == t).summary["peeling_time_s"] for t in taus]
+        r.ours = ", ".join(f"{v:.3f} s (τ_w {t:g})" for t, v in zip(taus, tp))
+        r.source = cand[0].source()
+        r.verdict = "agrees" if all(b < a for a, b in zip(tp, tp[1:])) else "differs"
+    rows.append(r)
+    r = Row("contact length at t_p against τ_w", "grows")
+    if len(taus) > 1:
+        sel = [next(x for x in cand if _tau(x) == t) for t in taus]
+        lb = [x.summary.get("contact_length_tp_um") for x in sel]
+        lw = [x.summary.get("wall_contact_length_tp_um") for x in sel]
+        r.ours = ("bonded: " + ", ".join(f"{v:.2f}" for v in lb) + " µm; touching the wall: "
+                  + ", ".join(f"{v:.2f}" for v in lw if v is not None) + " µm (τ_w "
+                  + ", ".join(f"{t:g}" for t in taus) + ")")
+        r.source = sel[0].source()
+        grows_w = all(b > a for a, b in zip(lw, lw[1:])) if None not in lw else False
+        grows_b = all(b > a for a, b in zip(lb, lb[1:]))
+        r.verdict = "agrees" if grows_b else ("partly" if grows_w else "differs")
+        r.notes = ("the membrane the flow presses onto the wall grows with τ_w; the bonded "
+                   "contact hardly changes before t_p (no time to deform)")
+    rows.append(r)
+    r = Row("t_p against K_ts (slip bonds)", "smaller K_ts shortens t_p")
+    pairs = [(x.params.get("transition_stiffness"), x.summary["peeling_time_s"]) for x in
+             _unique([x for x in adh if x.is_table1("transition_stiffness")
+                      and abs(_tau(x) - 6) < 1e-9 and x.summary.get("peeling_time_s")],
+                     lambda x: x.params.get("transition_stiffness"))]
+    if len(pairs) > 1:
+        r.ours = ", ".join(f"{v:.3f} s (K_ts {k:g})" for k, v in pairs)
+        r.verdict = "agrees" if all(b[1] > a[1] for a, b in zip(pairs, pairs[1:])) else \
+            "differs"
+    rows.append(r)
+    r = Row("t_p against the bending stiffness B", "deformable cells hold longer")
+    pairs = [(x.params.get("bending_stiffness"), x.summary["peeling_time_s"]) for x in
+             _unique([x for x in adh if x.is_table1("bending_stiffness")
+                      and abs(_tau(x) - 6) < 1e-9 and x.summary.get("peeling_time_s")],
+                     lambda x: x.params.get("bending_stiffness"))]
+    if len(pairs) > 1:
+        r.ours = ", ".join(f"{v:.3f} s (B {k:.3g})" for k, v in pairs)
+        r.verdict = "agrees" if all(b[1] < a[1] for a, b in zip(pairs, pairs[1:])) else \
+            "differs"
+    rows.append(r)
+    r = Row("critical ligand density", "N_l ≈ 1e9 cm⁻²: below it the cell does not hold")
+    nl = sorted({x.params.get("ligand_density") for x in c.runs if x.kind == "adhesion"
+                 and x.is_table1("ligand_density")} - {None})
+    if len(nl) > 1:
+        held = {x.params.get("ligand_density"): (x.summary.get("peeling_time_s"),
+                                                 x.summary.get("stopped"))
+                for x in c.runs if x.kind == "adhesion" and x.is_table1("ligand_density")}
+        r.ours = "; ".join(f"N_l {k:.2g}: " + (f"t_p {v[0]:.3f} s" if v[0] else
+                                               f"no t_p ({(v[1] or '')[:60]})")
+                           for k, v in sorted(held.items()))
+    rows.append(r)
+    return rows
+
+
+def write(out: Path, folders: list[Path]) -> Path:
+    """Write report.md and report.html; returns the Markdown path."""
+    c = Collection.scan(folders)
+    rows = build_rows(c)
+    out.mkdir(parents=True, exist_ok=True)
+    md = ["# dolfinx_leuko against Dong et al. (1999)", "",
+          f"{len(c.runs)} scene runs and {len(c.studies)} studies read from "
+          + ", ".join(f"`{f}`" for f in folders) + ".", "",
+          "| statement | paper | ours | from | verdict | why we differ |",
+          "|---|---|---|---|---|---|"]
+    for r in rows:
+        md.append(f"| {r.what} | {r.paper} | {r.ours} | {r.source} | {r.verdict} | {r.notes} |")
+    md += ["", "## Figures", ""]
+    for f in c.figures:
+        md.append(f"![{f.parent.name}]({f.resolve()})")
+    (out / "report.md").write_text("\n".join(md) + "\n")
+    cells = "".join(
+        "<tr>" + "".join(f"<td>{html.escape(x)}</td>" for x in
+                         (r.what, r.paper, r.ours, r.source.replace("`", ""), r.verdict,
+                          r.notes)) + "</tr>" for r in rows)
+    figs = "".join(f'<figure><img src="{f.resolve()}" style="max-width:100%">'
+                   f"<figcaption>{html.escape(str(f))}</figcaption></figure>"
+                   for f in c.figures)
+    (out / "report.html").write_text(
+        "<!doctype html><meta charset='utf-8'><title>dolfinx_leuko report</title>"
+        "<style>body{font-family:sans-serif;max-width:1200px;margin:auto}td,th{border:1px "
+        "solid #ccc;padding:4px;vertical-align:top}table{border-collapse:collapse}</style>"
+        "<h1>dolfinx_leuko against Dong et al. (1999)</h1><table><tr><th>statement</th>"
+        "<th>paper</th><th>ours</th><th>from</th><th>verdict</th><th>why we differ</th></tr>"
+        + cells + "</table><h2>Figures</h2>" + figs)
+    return out / "report.md"
