@@ -162,9 +162,40 @@ def build_parser() -> argparse.ArgumentParser:
     report = sub.add_parser("report", help="the paper's numbers beside ours (Markdown, HTML)")
     report.add_argument("folders", nargs="+", help="run or study folders to read")
     report.add_argument("--out", default="results/report", help="where report.md goes")
-    p = sub.add_parser("fit", help="fit (not in this version)")
-    p.add_argument("rest", nargs=argparse.REMAINDER)
+    fit = sub.add_parser("fit", help="fit parameters to measured L_c(t) (and H_c/W_c(t))")
+    fit.add_argument("data", help="CSV: t_s, contact_length_um and/or shape_ratio")
+    fit.add_argument("--params", default="cytoplasm_viscosity,bending_stiffness",
+                     help="parameters to fit (comma separated registry keys)")
+    fit.add_argument("--start", help="start values (comma separated, CGS; default: the "
+                                     "scene's)")
+    fit.add_argument("--scene", help="the base scene (default: the default scene)")
+    fit.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="override a value of the base scene")
+    fit.add_argument("--max-evaluations", type=int, default=40)
+    fit.add_argument("--out", default="results/fit")
     return ap
+
+
+def cmd_fit(args) -> int:
+    """Least squares over adhesion runs; writes fit.json and fit.png."""
+    from dolfinx_leuko.fit import report_line, run_fit
+
+    if not Path(args.data).is_file():
+        raise UsageError(f"fit: no such data file: {args.data}")
+    names = [n.strip() for n in args.params.split(",") if n.strip()]
+    start = None
+    if args.start:
+        try:
+            start = [float(v) for v in args.start.split(",")]
+        except ValueError:
+            raise UsageError(f"fit: --start {args.start!r}: numbers, comma separated") from None
+        if len(start) != len(names):
+            raise UsageError(f"fit: {len(start)} start values for {len(names)} parameters")
+    res = run_fit(Path(args.data), names, Path(args.out), args.scene, start, args.set,
+                  args.max_evaluations)
+    if MPI.COMM_WORLD.rank == 0:
+        print(f"leuko: fit after {res.evaluations} runs: {report_line(res)} -> {args.out}")
+    return 0
 
 
 def cmd_report(args) -> int:
@@ -198,6 +229,8 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_params(args)
         if args.command == "report":
             return cmd_report(args)
+        if args.command == "fit":
+            return cmd_fit(args)
         raise UsageError(f"'{args.command}' is not available in this version of dolfinx_leuko")
     except (SceneError, ParameterError, UsageError) as e:
         return _err(str(e))
