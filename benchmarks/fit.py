@@ -1,0 +1,74 @@
+"""Fit recovery on synthetic data: L_c(t) and H_c/W_c(t) computed by the code, 2 % noise.
+
+    ./leuko bench fit [--out DIR] [--params cytoplasm_viscosity,bending_stiffness]
+
+The data come from an adhesion run (a coarse variant of the default scene: 1.5 µm contact,
+40 nm shell elements, to 2 s) at the true parameters, sampled every 0.1 s with 2 % Gaussian
+noise (seed 1); the fit starts 2× off. Writes the data, ``fit.json``, ``fit.png`` and a line
+with the recovered values and their errors.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+
+from mpi4py import MPI
+
+import numpy as np
+
+from dolfinx_leuko.fit import report_line, run_fit
+from dolfinx_leuko.scene import load_scene
+
+COARSE = ['shape.contact_length="1.5 um"', 'mesh.edge="40 nm"', 'mesh.margin="0.3 um"',
+          'time.first_step="0.01 s"', "time.max_log_change=0.3", 'time.end="2 s"',
+          'time.fields_every="1e4 s"']
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="results/bench-fit")
+    ap.add_argument("--params", default="cytoplasm_viscosity,bending_stiffness")
+    ap.add_argument("--max-evaluations", type=int, default=30)
+    ap.add_argument("--set", action="append", default=[])
+    args = ap.parse_args()
+    comm = MPI.COMM_WORLD
+    out = Path(args.out)
+    names = args.params.split(",")
+    from dolfinx_leuko.scenes import adhesion
+
+    truth_scene = load_scene(None, COARSE + ['name="truth"'])
+    adhesion.run(truth_scene, out / "truth", comm)
+    truth = [truth_scene.physical().values[n] for n in names]
+    if comm.rank == 0:
+        with open(out / "truth" / "history.csv") as f:
+            h = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
+        t = np.arange(0.0, 2.0 + 1e-9, 0.1)
+        ht = [r["t_s"] for r in h]
+        rng = np.random.default_rng(1)
+        lc = np.interp(t, ht, [r["wall_contact_length_um"] for r in h])
+        hw = np.interp(t, ht, [r["shape_ratio"] for r in h])
+        lc *= 1 + 0.02 * rng.standard_normal(t.size)
+        hw *= 1 + 0.02 * rng.standard_normal(t.size)
+        with open(out / "data.csv", "w") as f:
+            f.write("# synthetic: the code's own L_c(t), H_c/W_c(t) with 2 % noise\n")
+            f.write("t_s,contact_length_um,shape_ratio\n")
+            for row in zip(t, lc, hw):
+                f.write(",".join(f"{v:.6g}" for v in row) + "\n")
+    comm.Barrier()
+    res = run_fit(out / "data.csv", names, out, None, [2.0 * v for v in truth], COARSE,
+                  args.max_evaluations, comm)
+    if comm.rank == 0:
+        err = [float(e / t - 1) for e, t in zip(res.estimate, truth)]
+        (out / "recovery.json").write_text(json.dumps(
+            {"truth": truth, "start": [2.0 * v for v in truth], "estimate": res.estimate.tolist(),
+             "relative_deviation": err, "relative_standard_error": res.relative_error.tolist(),
+             "evaluations": res.evaluations}, indent=2))
+        print(f"bench fit: {report_line(res)}; deviation from the truth "
+              + ", ".join(f"{n} {100 * e:+.1f} %" for n, e in zip(names, err)))
+
+
+if __name__ == "__main__":
+    main()
