@@ -125,7 +125,7 @@ def adhesion_model(base: dict, names: list[str], data: Data, out: Path, comm,
     def residuals(theta: np.ndarray) -> np.ndarray:
         count["n"] += 1
         d = apply_overrides(base, list(overrides or []) + [
-            f"parameters.{k}={v!r}" for k, v in zip(names, theta)] + [
+            f"parameters.{k}={float(v)!r}" for k, v in zip(names, theta)] + [
             f'time.end="{float(data.t[-1]) * 1.0001:.9g} s"', 'time.fields_every="1e4 s"'])
         d["name"] = f"fit-{count['n']:03d}"
         scene = load_scene_data(d, "fit")
