@@ -174,6 +174,7 @@ class Adhesion:
         self.step = 0
         self.exterior_solves = 1
         self.t_p = None
+        self.end: float | None = r["end"]  # time.end, or t_p + after_peeling once known
         self.detached = None
         self.N_edge_prev = None
         self.zone0 = -0.5 * self.setup.zone_length  # the trailing end at t0 (σ)
@@ -312,8 +313,6 @@ class Adhesion:
         conservative_fluid_force(self.flow, self.shell, nodes, self.stress_ratio,
                                  over_fields=True)
         self.exterior_solves += 1
-
-    end: float | None = None
 
 
 def contact_run(s: np.ndarray, bonded: np.ndarray) -> np.ndarray:
@@ -455,7 +454,6 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
                                               "parameters": p.values,
                                               "provenance": provenance()}, comm)
         raise SceneError(msg[:2000]) from None
-    sim.end = r["end"]
     writer = out_io.Writer(out_dir, sim, comm, fields_every=r["fields_every"])
     if resume is not None:
         st = out_io.read_checkpoint(Path(resume), comm)
