@@ -348,8 +348,22 @@ def wall_contact_length(shell, bond_length: float) -> float:
     wall's repulsion, where no bond forms). Units of R_c.
     """
     xs = shell.comm.bcast(shell.shape(), root=0)
-    run = contact_run(xs[:, 0], xs[:, 2] < WALL_CONTACT_GAP * bond_length)
-    return float(np.ptp(xs[run, 1])) if run.any() else 0.0
+    h = WALL_CONTACT_GAP * bond_length
+    run = np.flatnonzero(contact_run(xs[:, 0], xs[:, 2] < h))
+    if not len(run):
+        return 0.0
+    n = len(xs)
+
+    def crossing(inside: int, outside: int) -> float:
+        """The abscissa where the membrane crosses the height h between two nodes.
+
+        Continuous in the shape, so that the length varies smoothly with the parameters.
+        """
+        (xa, ya), (xb, yb) = xs[inside, 1:], xs[outside % n, 1:]
+        f = (h - ya) / (yb - ya) if yb != ya else 0.0
+        return float(xa + f * (xb - xa))
+
+    return abs(crossing(run[-1], run[-1] + 1) - crossing(run[0], run[0] - 1))
 
 
 def diagnostics(sim: Adhesion, extra: dict) -> dict:
