@@ -12,10 +12,7 @@ the run stops there, says so (``stopped`` in the summary) and keeps what it comp
 
 Scene tables: ``[shape] contact_length``; ``[load] pull`` (dyn/cm, default 2e-3);
 ``[mesh] edge`` (element size in the zone, default 20 nm), ``[time] end`` (s, default 30),
-``max_change`` (fraction of N_b0 per step, default 0.02), ``max_step`` (s, default 0.05);
-``[solver] viscous`` (default false): the cytoplasm's viscosity resists the motion (the
-adhesion scene's condensed interior operator), which carries the peeling through the limit
-points where the quasi-static ring has no neighbouring equilibrium.
+``max_change`` (fraction of N_b0 per step, default 0.02), ``max_step`` (s, default 0.05).
 """
 
 from __future__ import annotations
@@ -51,7 +48,6 @@ class PeelTables(BaseModel):
     max_change: float = 0.02
     max_step: float | str = 0.05
     rate_law: str = "dembo"
-    viscous: bool = False
 
 
 @dataclass
@@ -79,12 +75,8 @@ class PeelHistory:
 
 def simulate(comm, p, zone_length: float, pull: float, edge: float, t_end: float,
              max_change: float = 0.02, max_step: float = 0.05, law: str = "dembo",
-             keep_profiles: int = 6, progress=None, viscous: bool = False) -> PeelHistory:
-    """Run the peel problem; lengths in cm, pull in dyn/cm (per unit width), times in s.
-
-    ``viscous``: the cytoplasm (μ_c) resists the motion, coupled as in the adhesion scene
-    (:mod:`dolfinx_leuko.interior_coupling`); otherwise the ring is quasi-static.
-    """
+             keep_profiles: int = 6, progress=None) -> PeelHistory:
+    """Run the peel problem; lengths in cm, pull in dyn/cm (per unit width), times in s."""
     R, B = p.cell_radius, p.bending_stiffness
     setup = AdhesionSetup.from_parameters(p, zone_length, fine=edge / R, fine_zone=True,
                                           body_load=(0.0, pull / (2 * math.pi * R) * R**3 / B))
@@ -96,15 +88,6 @@ def simulate(comm, p, zone_length: float, pull: float, edge: float, t_end: float
     zone = (-0.5 * setup.zone_length, 0.5 * setup.zone_length)
     h = PeelHistory()
     t, dt = 0.0, min(max_step, 1e-3)
-    coupling = None
-    if viscous:
-        from dolfinx_leuko.interior_coupling import ViscousCoupling
-        from dolfinx_leuko.problems.interior_operator import InteriorOperator
-
-        coupling = ViscousCoupling(shell, InteriorOperator(size=0.15, fine=4 * edge / R),
-                                   tol=1e-7 / R)
-        shell.coupling = coupling
-        tstar = p.cytoplasm_viscosity * R**3 / B
 
     def record(with_speed=True):
         xi, _ = bonds.stretch()
@@ -133,12 +116,9 @@ def simulate(comm, p, zone_length: float, pull: float, edge: float, t_end: float
         dt = min(max_step, t_end - t, bonds.max_step(1.5 * dt, max_change))
         snap_n = bonds.N.x.array.copy()
         snap = shell.snapshot()
-        if coupling is not None:
-            coupling.begin_step(dt / tstar)
         bonds.advance(dt)
         try:
-            res = shell.solve(context=f"peel t = {t + dt:.4g} s", max_it=40,
-                              atol=1e-9 if viscous else 1e-11)
+            res = shell.solve(context=f"peel t = {t + dt:.4g} s", max_it=40)
         except SolverError as err:
             bonds.N.x.array[:] = snap_n
             shell.restore(snap)
@@ -173,8 +153,6 @@ def simulate(comm, p, zone_length: float, pull: float, edge: float, t_end: float
             else:
                 h.detachment = t
             break
-    if coupling is not None:
-        coupling.destroy()
     shell.destroy()
     return h
 
@@ -210,8 +188,7 @@ def run(scene: Scene, out: Path, comm) -> dict:
     if comm.rank == 0:
         print(f"leuko: peel scene '{scene.name}': contact {lc * 1e4:g} um, pull {pull:g} "
               f"dyn/cm, zone element {edge * 1e7:g} nm, to {t_end:g} s", flush=True)
-    h = simulate(comm, p, lc, pull, edge, t_end, tables.max_change, max_step, tables.rate_law,
-                 viscous=tables.viscous)
+    h = simulate(comm, p, lc, pull, edge, t_end, tables.max_change, max_step, tables.rate_law)
     R_um = p.cell_radius * 1e4
     vls = h.level_set_speed()
     summary = {
