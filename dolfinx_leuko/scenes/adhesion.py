@@ -479,7 +479,9 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
     else:
         writer.record(diagnostics(sim, {}), sim)
     stopped = ""
-    progress = out_io.progress(comm, sys.stdout.isatty())
+    # under mpirun stdout is a pseudo-terminal even when redirected: lines, not a bar
+    tty = sys.stdout.isatty() and "OMPI_COMM_WORLD_SIZE" not in os.environ
+    progress = out_io.progress(comm, tty)
     try:
         while sim.step < tab.max_steps:
             if sim.t_p is not None and r["end"] is None and sim.end is None:
