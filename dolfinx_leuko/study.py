@@ -258,7 +258,7 @@ def _plot_histories(out: Path, rows: list[dict], key: str) -> None:
     if not runs:
         return
     cols = (("contact_length_um", "L_c, bonded (µm)"),
-            ("wall_contact_length_um", "contact with the wall (µm)"),
+            ("wall_contact_length_um", "touching the wall (µm)"),
             ("tension_zone_ratio", "δ/L_c"), ("shape_ratio", "H_c/W_c"))
     fig, axes = plt.subplots(1, len(cols), figsize=(4.2 * len(cols), 3.6))
     for r, f in runs:

@@ -52,7 +52,7 @@ def plot_all(out: Path, rows: list[dict], snapshots: list, sim) -> None:
     t = np.array([r["t_s"] for r in rows])
     fig, axs = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
     axs[0, 0].plot(t, [r["wall_contact_length_um"] for r in rows], "C2--",
-                   label="within 1.2 L_b of the wall")
+                   label="touching the wall (y < L_b to 2 L_b)")
     for a, key, lab in ((axs[0, 0], "contact_length_um", "L_c (µm)"),
                         (axs[0, 1], "shape_ratio", "H_c/W_c"),
                         (axs[1, 0], "tension_zone_ratio", "δ/L_c"),

@@ -338,32 +338,20 @@ def contact_run(s: np.ndarray, bonded: np.ndarray) -> np.ndarray:
     return out
 
 
-WALL_CONTACT_GAP = 1.2  # the membrane touches the wall where it is within 1.2 L_b of it
-
-
 def wall_contact_length(shell, bond_length: float) -> float:
-    """The length (in x) of the membrane within 1.2 L_b of the wall, around the bottom.
+    """The length of the membrane touching the wall, bonded or not (units of R_c).
 
-    The contact one sees: bonded or not (the flow presses the downstream membrane onto the
-    wall's repulsion, where no bond forms). Units of R_c.
+    L_w = ∮ φ(y) |dx| with φ = 1 below the bond length L_b, 0 above 2 L_b and a smooth
+    (C¹) step between: the contact one sees, which grows as the flow presses the downstream
+    membrane onto the wall's repulsion, where no bond forms. Being a weighted integral over
+    the shape, it varies smoothly with the shape (and with the parameters, for fitting).
     """
     xs = shell.comm.bcast(shell.shape(), root=0)
-    h = WALL_CONTACT_GAP * bond_length
-    run = np.flatnonzero(contact_run(xs[:, 0], xs[:, 2] < h))
-    if not len(run):
-        return 0.0
-    n = len(xs)
-
-    def crossing(inside: int, outside: int) -> float:
-        """The abscissa where the membrane crosses the height h between two nodes.
-
-        Continuous in the shape, so that the length varies smoothly with the parameters.
-        """
-        (xa, ya), (xb, yb) = xs[inside, 1:], xs[outside % n, 1:]
-        f = (h - ya) / (yb - ya) if yb != ya else 0.0
-        return float(xa + f * (xb - xa))
-
-    return abs(crossing(run[-1], run[-1] + 1) - crossing(run[0], run[0] - 1))
+    x, y = xs[:, 1], xs[:, 2]
+    dx = np.abs(np.roll(x, -1) - x)
+    ym = 0.5 * (y + np.roll(y, -1))
+    z = np.clip((ym - bond_length) / bond_length, 0.0, 1.0)
+    return float(np.sum(dx * (1.0 - z * z * (3.0 - 2.0 * z))))
 
 
 def diagnostics(sim: Adhesion, extra: dict) -> dict:
