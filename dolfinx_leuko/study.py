@@ -211,7 +211,7 @@ def plot_study(out: Path, rows: list[dict], keys: list[str]) -> None:
     fig.savefig(out / "study.png", dpi=110)
     plt.close(fig)
     _plot_shapes(out, rows, k0)
-    _plot_histories(out, rows, k0)
+    _plot_histories(out, rows, keys)
 
 
 def _plot_shapes(out: Path, rows: list[dict], key: str) -> None:
@@ -248,7 +248,7 @@ def _plot_shapes(out: Path, rows: list[dict], key: str) -> None:
     plt.close(fig)
 
 
-def _plot_histories(out: Path, rows: list[dict], key: str) -> None:
+def _plot_histories(out: Path, rows: list[dict], keys: list[str]) -> None:
     """Time courses of the scenes that wrote a history.csv (like the paper's Fig 9)."""
     import matplotlib.pyplot as plt
     import pandas as pd
@@ -265,7 +265,9 @@ def _plot_histories(out: Path, rows: list[dict], key: str) -> None:
         d = pd.read_csv(f)
         for ax, (c, _) in zip(axes, cols):
             if c in d:
-                ax.plot(d["t_s"], d[c], label=f"{key.split('.')[-1]} = {r[key]}")
+                ax.plot(d["t_s"], d[c], label=", ".join(
+                    f"{k.split('.')[-1]} = {r[k]}" for k in keys
+                    if len({str(x.get(k)) for x in rows}) > 1))
         tp = r.get("peeling_time_s")
         for ax in axes:
             if tp is not None and isinstance(tp, float) and math.isfinite(tp):
