@@ -39,6 +39,25 @@ class Run:
         """The run's parameters (CGS)."""
         return self.summary.get("parameters", {})
 
+    def scene(self) -> dict:
+        """The resolved scene.toml of the run ({} when absent)."""
+        import tomllib
+
+        f = self.path / "scene.toml"
+        try:
+            return tomllib.loads(f.read_text())
+        except (OSError, tomllib.TOMLDecodeError):
+            return {}
+
+    def is_t0_cap(self) -> bool:
+        """A drag run on the t0 cap of the default contact (the paper's Fig 5 cell)."""
+        sc = self.scene()
+        shape = sc.get("shape", {}) or sc.get("drag", {})
+        lc = self.params.get("initial_contact_length", 2e-4)
+        return (shape.get("type", "cap") == "cap" and abs(lc - 2e-4) < 1e-9
+                and "contact_length" not in {k for k, v in shape.items() if v not in
+                                             ("2 um", 2e-4, None)})
+
     def source(self) -> str:
         """Where the number comes from: the folder and the commit."""
         prov = self.summary.get("provenance", {})
@@ -131,7 +150,7 @@ def build_rows(c: Collection) -> list[Row]:
     rows.append(r)
     # peak shear on the cell
     r = Row("peak shear stress on the cell τ_max/τ_w (t0)", "≈ 2.5")
-    cand = [x for x in drag if "peak_cell_shear_ratio" in x.summary]
+    cand = [x for x in drag if "peak_cell_shear_ratio" in x.summary and x.is_t0_cap()]
     if cand:
         v = [x.summary["peak_cell_shear_ratio"] for x in cand]
         r.ours = f"{min(v):.2f}–{max(v):.2f} ({len(v)} drag runs)"
@@ -173,7 +192,7 @@ def build_rows(c: Collection) -> list[Row]:
     # Goldman
     r = Row("2D ring drag against the 3D sphere (Goldman, Cox & Brenner)",
             "the sphere's drag is much larger (Fig 6)")
-    cand = [x for x in drag if x.summary.get("goldman_drag_force_dyn")]
+    cand = [x for x in drag if x.summary.get("goldman_drag_force_dyn") and x.is_t0_cap()]
     if cand:
         ratios = [x.summary["drag_force_dyn"] / x.summary["goldman_drag_force_dyn"]
                   for x in cand]
@@ -184,7 +203,7 @@ def build_rows(c: Collection) -> list[Row]:
     # Fig 7 minimum
     r = Row("F_s/τ_w against H_c/W_c (rigid cells, Fig 7)", "minimum near H_c/W_c ≈ 0.2")
     for folder, srows in c.studies:
-        if not srows or "shape_ratio" not in srows[0] or "drag_force_dyn" not in srows[0]:
+        if not srows or "shape.aspect" not in srows[0] or "drag_force_dyn" not in srows[0]:
             continue
         groups: dict = {}
         for s in srows:
@@ -229,7 +248,8 @@ def build_rows(c: Collection) -> list[Row]:
             fmt = (lambda a: f"{100 * a:.1f} %") if "ratio" in key else (lambda a: f"{a:.1f}°")
             r.ours = ", ".join(f"{fmt(a)} (τ_w {_tau(x):g})" for a, x in zip(v, cand))
             r.source = cand[0].source()
-            r.verdict = "agrees" if all(0.8 * lo <= a <= 1.2 * hi for a in v) else "differs"
+            r.verdict = ("agrees" if all(lo <= a <= hi for a in v) else
+                         "close" if all(0.8 * lo <= a <= 1.2 * hi for a in v) else "differs")
         rows.append(r)
     # trends over studies of adhesion runs
     r = Row("t_p against τ_w (3 → 6 → 9)", "falls")
@@ -274,19 +294,27 @@ def build_rows(c: Collection) -> list[Row]:
                      lambda x: x.params.get("bending_stiffness"))]
     if len(pairs) > 1:
         r.ours = ", ".join(f"{v:.3f} s (B {k:.3g})" for k, v in pairs)
-        r.verdict = "agrees" if all(b[1] < a[1] for a, b in zip(pairs, pairs[1:])) else \
-            "differs"
+        r.verdict = ("agrees" if all(b[1] < a[1] for a, b in zip(pairs, pairs[1:])) else
+                     "partly" if pairs[0][1] == max(v for _, v in pairs) else "differs")
     rows.append(r)
     r = Row("critical ligand density", "N_l ≈ 1e9 cm⁻²: below it the cell does not hold")
-    nl = sorted({x.params.get("ligand_density") for x in c.runs if x.kind == "adhesion"
-                 and x.is_table1("ligand_density")} - {None})
-    if len(nl) > 1:
-        held = {x.params.get("ligand_density"): (x.summary.get("peeling_time_s"),
-                                                 x.summary.get("stopped"))
-                for x in c.runs if x.kind == "adhesion" and x.is_table1("ligand_density")}
-        r.ours = "; ".join(f"N_l {k:.2g}: " + (f"t_p {v[0]:.3f} s" if v[0] else
+    sel = [x for x in c.runs if x.kind == "adhesion" and x.is_table1("ligand_density")
+           and abs(_tau(x) - 6) < 1e-9]
+    held: dict = {}
+    for x in sel:
+        held.setdefault(x.params.get("ligand_density"),
+                        (x.summary.get("peeling_time_s"), x.summary.get("stopped")))
+    if len(held) > 1:
+        r.ours = "; ".join(f"N_l {k:.2g}: " + (f"t_p {v[0]:.3g} s" if v[0] is not None else
                                                f"no t_p ({(v[1] or '')[:60]})")
                            for k, v in sorted(held.items()))
+        weak = [v[0] for k, v in held.items() if k <= 1.5e9 and v[0] is not None]
+        strong = [v[0] for k, v in held.items() if k >= 1e10 and v[0] is not None]
+        if weak and strong:
+            r.verdict = "agrees" if max(weak) < 0.01 and min(strong) > 0.1 else "differs"
+        r.notes = ("t_p → 0 (the trailing edge lets go at once) as N_l falls to a few 1e9 "
+                   "cm⁻²")
+        r.source = sel[0].source()
     rows.append(r)
     return rows
 
