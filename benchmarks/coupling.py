@@ -137,7 +137,7 @@ def main() -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "coupling.json").write_text(json.dumps(rows, indent=2, default=str))
-    lines = ["| μ_c (P) | Δt (s) | method | iterations | converged | max |u − u_condensed| (R_c) "
+    lines = ["| μ_c (P) | Δt (s) | method | iterations | converged | max abs(u − u_condensed) (R_c) "
              "| wall (s) | first / last interface residual |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         h = r.get("history")
