@@ -137,8 +137,9 @@ def main() -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "coupling.json").write_text(json.dumps(rows, indent=2, default=str))
-    lines = ["| μ_c (P) | Δt (s) | method | iterations | converged | max abs(u − u_condensed) (R_c) "
-             "| wall (s) | first / last interface residual |", "|---|---|---|---|---|---|---|---|"]
+    lines = ["| μ_c (P) | Δt (s) | method | iterations | converged "
+             "| max abs(u − u_condensed) (R_c) | wall (s) | first / last interface residual |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         h = r.get("history")
         hs = f"{h[0]:.1e} / {h[-1]:.1e}" if h else "—"

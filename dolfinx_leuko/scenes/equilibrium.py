@@ -147,18 +147,25 @@ def solve_equilibrium(comm, p, contact_length: float, level: int = 1, edge: floa
 
 
 def _applied_fluid_resultant(shell):
-    """Resultant of the fluid traction fields as the shell carries them (units B/R²)."""
+    """Resultant of the fluid traction fields as the shell carries them (units B/R²).
+
+    The two forms are compiled once per shell (they read its functions in place).
+    """
     import ufl
     from dolfinx import fem
 
+    from dolfinx_leuko.coupling import _shell_form
     from dolfinx_leuko.physics import shell as phys
 
-    kin = phys.Kinematics(shell.ring.mesh, shell.w[0], shell.w[1])
-    f = phys.surface_traction(kin, shell.fields["traction_n"], shell.fields["traction_t"])
-    f = f + shell.fields["fluid_force"]
-    dS = ufl.Measure("dx", domain=shell.ring.mesh, metadata={"quadrature_degree": 6})
-    return tuple(shell.comm.allreduce(fem.assemble_scalar(fem.form(f[i] * dS)))
-                 for i in range(2))
+    def build():
+        kin = phys.Kinematics(shell.ring.mesh, shell.w[0], shell.w[1])
+        f = phys.surface_traction(kin, shell.fields["traction_n"], shell.fields["traction_t"])
+        f = f + shell.fields["fluid_force"]
+        dS = ufl.Measure("dx", domain=shell.ring.mesh, metadata={"quadrature_degree": 6})
+        return [fem.form(f[i] * dS) for i in range(2)]
+
+    forms = _shell_form(shell, "applied_fluid_resultant", build)
+    return tuple(shell.comm.allreduce(fem.assemble_scalar(a)) for a in forms)
 
 
 def summarize(p, out: dict) -> dict:
