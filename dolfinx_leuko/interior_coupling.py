@@ -76,6 +76,7 @@ class ViscousCoupling:
         self.interior = interior if self.comm.rank == 0 else None
         self.K: PETSc.Mat | None = None
         self._z: PETSc.Vec | None = None
+        self._y: PETSc.Vec | None = None  # K z, reused (the layout of K never changes)
         self.dt = None
         self._table()
 
@@ -231,10 +232,10 @@ class ViscousCoupling:
         arr[:] = 0.0
         n = 2 * self.shell.spaces[0].dofmap.index_map.size_local
         arr[:n] = self.shell.w[0].x.array[:n] - self.u_prev[:n]
-        y = self.K.createVecLeft()
-        self.K.mult(z, y)
-        b.axpy(1.0, y)
-        y.destroy()
+        if self._y is None:
+            self._y = self.K.createVecLeft()
+        self.K.mult(z, self._y)
+        b.axpy(1.0, self._y)
 
     def add_jacobian(self, A: PETSc.Mat) -> None:
         """A += K (the union of the patterns on the first call of a matrix)."""
@@ -250,15 +251,9 @@ class ViscousCoupling:
         du = (u - up)[self._used].ravel()
         return self._P @ du / self.dt
 
-    def interior_power(self) -> float:
-        """The power dissipated in the cytoplasm, v_bᵀ D v_b (units B/R_c² × R_c/t*)."""
-        v = self.boundary_velocity()
-        val = float(v @ self._cond.matrix @ v) if v is not None else 0.0
-        return self.comm.bcast(val, root=0)
-
     def destroy(self) -> None:
         """Free the PETSc objects."""
-        for obj in (self.K, self._z):
+        for obj in (self.K, self._z, self._y):
             if obj is not None:
                 obj.destroy()
-        self.K = self._z = None
+        self.K = self._z = self._y = None
