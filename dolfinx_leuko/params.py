@@ -67,9 +67,10 @@ REGISTRY: dict[str, Parameter] = {
         _P("transition_stiffness", "K_ts", "dyn/cm", 3.96, 0.0, 1.0e2,
            "Table 1 (K_ts > K_s: catch bond)"),
         _P("bond_length", "L_b", "cm", 50.0e-7, 1.0e-7, 1.0e-4, "Table 1: 50 nm"),
-        _P("repulsion_reach", "h_r", "cm", 25.0e-7, 1.0e-7, 1.0e-4,
+        _P("repulsion_reach", "h_r", "cm", 55.0e-7, 1.0e-7, 1.0e-4,
            "model choice: the wall repels the membrane closer than h_r (a smooth, C2 "
-           "non-penetration force); half the bond length by default"),
+           "non-penetration force); 1.1 L_b, so that membrane pressed onto the wall rests "
+           "near the bond length, where bonds can form"),
         _P("critical_density_ratio", "N_bc/N_b0", "", 1.0e-4, 0.0, 0.5, "text: 1e-4",
            low_open=True),
         _P("temperature", "T", "K", 310.0, 273.0, 320.0, "assumption: body temperature"),

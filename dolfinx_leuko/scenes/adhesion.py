@@ -1,7 +1,9 @@
 """The ``adhesion`` scene: from the t0 equilibrium through t_p into peeling (DESIGN.md §2.6).
 
 1. t0 (:mod:`dolfinx_leuko.scenes.equilibrium`): the ring adhered over L_c0 with N_b0, in
-   elastic equilibrium under the exterior flow.
+   elastic equilibrium under the exterior flow (the paper's t0). With ``time.onset_from`` =
+   τ_w0 the t0 equilibrium is taken under τ_w0 and the flow steps to τ_w at t0+ (a flow
+   onset: the cell then creeps at a rate set by μ_c, which makes μ_c measurable).
 2. Time steps (backward Euler, adaptive Δt), each:
    - the bond density advanced by the kinetics at the current stretch (exact Riccati step,
      eqs 7-9), new bonds anchored under the membrane (operator splitting);
@@ -27,7 +29,8 @@ Scene tables (all lengths and times may be strings with units):
   spacing where the shell is fine, 160 nm), ``interior_tol`` (the interior operator is rebuilt
   when the membrane has moved by more than this since it was last built, 10 nm; 0: every
   step);
-- ``[time] end`` (default t_p + ``after_peeling``), ``after_peeling`` (1 s), ``first_step``
+- ``[time] end`` (default t_p + ``after_peeling``), ``onset_from`` (τ_w0, dyn/cm²; default
+  none: t0 under τ_w), ``after_peeling`` (1 s), ``first_step``
   (1e-3 s), ``min_step`` (the smallest step the bond kinetics may ask for, 1e-6 s; Newton
   failures cut below it), ``max_step`` (0.2 s), ``max_change`` (of N_b0 per step, 0.02),
   ``max_log_change`` (of ln N_b per step where bonds decay, 0.1), ``shape_tol`` (membrane
@@ -78,6 +81,7 @@ class AdhesionTables(BaseModel):
     interior_tol: float | str = "10 nm"
     margin: float | str = "1 um"
     end: float | str | None = None
+    onset_from: float | str | None = None
     after_peeling: float | str = "1 s"
     first_step: float | str = "1e-3 s"
     min_step: float | str = "1e-6 s"
@@ -111,6 +115,8 @@ def _resolve(tab: AdhesionTables, p) -> dict:
                                       0.1 * p.cell_radius),
              "margin": quantity("mesh.margin", tab.margin, "cm", 0.0, 2 * p.cell_radius),
              "end": None if tab.end is None else quantity("time.end", tab.end, "s", 1e-6, 1e5),
+             "onset_from": None if tab.onset_from is None else quantity(
+                 "time.onset_from", tab.onset_from, "dyn/cm**2", 1e-3, 100.0),
              "after_peeling": quantity("time.after_peeling", tab.after_peeling, "s", 0.0, 1e5),
              "first_step": quantity("time.first_step", tab.first_step, "s", 1e-9, 10.0),
              "min_step": quantity("time.min_step", tab.min_step, "s", 1e-12, 1.0),
@@ -154,8 +160,11 @@ class Adhesion:
         self.tstar = p.cytoplasm_viscosity * R**3 / B  # the time unit of the coupling (s)
         self.log = log
         t0 = time.perf_counter()
-        eq = solve_equilibrium(comm, p, r["contact_length"], tab.level, r["edge"], r["h_cut"],
-                               tab.tol, tab.relax, 60, margin=r["margin"])
+        # the wall shear stress of the t0 equilibrium: τ_w, or τ_w0 for a flow onset
+        self.tau = p.wall_shear_stress if r["onset_from"] is None else r["onset_from"]
+        eq = solve_equilibrium(comm, p.replace(wall_shear_stress=self.tau), r["contact_length"],
+                               tab.level, r["edge"], r["h_cut"], tab.tol, tab.relax, 60,
+                               margin=r["margin"])
         self.t0_seconds = time.perf_counter() - t0
         self.shell, self.setup, self.flow = eq["shell"], eq["setup"], eq["flow"]
         self.flow_result = eq["flow_result"]
@@ -289,6 +298,25 @@ class Adhesion:
         return {"dt": dt, "newton": res.iterations, "cuts": cuts, "move": move,
                 "cut_reasons": reasons, **info}
 
+    def start_flow(self) -> None:
+        """Flow onset at t0+: the wall shear stress steps from τ_w0 to τ_w (``time.onset_from``).
+
+        Stokes traction is linear in τ_w for a given shape, but the channel flow's Reynolds
+        number is not, so the exterior flow is solved anew at τ_w on the t0 shape.
+        """
+        if self.tau == self.p.wall_shear_stress:
+            return
+        from dolfinx_leuko.problems.exterior_flow import ExteriorFlow
+
+        c = time.perf_counter()
+        old = self.flow
+        self.flow = ExteriorFlow(self.comm, self.p, sizes=old.sizes, h_cut=old.h_cut)
+        old.flow.destroy()
+        self.tau = self.p.wall_shear_stress
+        self.stress_ratio = self.tau * self.R**3 / self.B
+        self.update_exterior()
+        self.timing["exterior"] += time.perf_counter() - c
+
     def refresh_exterior(self) -> bool:
         """Recompute the exterior flow if the shape moved by more than ``flow_tol``.
 
@@ -358,7 +386,7 @@ def diagnostics(sim: Adhesion, extra: dict) -> dict:
     """The §2.6 diagnostics of the current state (CGS; lengths in µm)."""
     from dolfinx_leuko.scenes.equilibrium import _applied_fluid_resultant
 
-    p, shell, bonds = sim.p, sim.shell, sim.bonds
+    shell, bonds = sim.shell, sim.bonds
     R, B, w = sim.R, sim.B, sim.w
     d = shell.diagnostics()
     xi, vec = bonds.stretch()
@@ -401,7 +429,7 @@ def diagnostics(sim: Adhesion, extra: dict) -> dict:
     fx_b, fy_b = shell.bond_resultant()
     ax, ay = _applied_fluid_resultant(shell)
     unit = B / R**2 * w
-    tau = p.wall_shear_stress
+    tau = sim.tau  # the flow acting now (τ_w0 at t0 of a flow onset)
     fr = sim.flow_result
     out.update({
         "contact_length_um": lc * R * 1e4,
@@ -459,6 +487,7 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
     writer = out_io.Writer(out_dir, sim, comm, fields_every=r["fields_every"])
     if resume is not None:
         st = out_io.read_checkpoint(Path(resume), comm)
+        sim.start_flow()  # the flow after an onset; its state is then overwritten
         sim.restore(st)
         writer.resume(st)
         if rank0:
@@ -466,6 +495,7 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
                   flush=True)
     else:
         writer.record(diagnostics(sim, {}), sim)
+        sim.start_flow()
     stopped = ""
     # under mpirun stdout is a pseudo-terminal even when redirected: lines, not a bar
     tty = sys.stdout.isatty() and "OMPI_COMM_WORLD_SIZE" not in os.environ
