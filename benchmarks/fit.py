@@ -2,9 +2,13 @@
 
     ./leuko bench fit [--out DIR] [--params cytoplasm_viscosity,bending_stiffness]
 
-The data come from an adhesion run (a coarse variant of the default scene: 1.5 µm contact,
-40 nm shell elements, to 2 s) at the true parameters, sampled every 0.1 s with 2 % Gaussian
-noise (seed 1); the fit starts 2× off. Writes the data, ``fit.json``, ``fit.png`` and a line
+The data come from an adhesion run at the true parameters: a flow onset (the t0 equilibrium
+under 1 dyn/cm², the flow stepped to 6 dyn/cm² at t0+; ``time.onset_from``), in a coarse
+variant of the default scene (1.5 µm contact, 40 nm shell elements), to 0.6 s (before t_p),
+sampled every 0.03 s with 2 % Gaussian noise (seed 1); the fit starts 2× off. In the paper's
+t0 (the cell already in equilibrium with the flow) μ_c is not determined by L_c(t): the shape
+hardly changes before t_p. After a flow onset the cell creeps on the viscous time μ_c R_c³/B.
+Writes the data, ``fit.json``, ``fit.png`` and a line
 with the recovered values and their errors.
 """
 
@@ -22,9 +26,10 @@ import numpy as np
 from dolfinx_leuko.fit import report_line, run_fit
 from dolfinx_leuko.scene import load_scene
 
+END = 0.6  # s
 COARSE = ['shape.contact_length="1.5 um"', 'mesh.edge="40 nm"', 'mesh.margin="0.3 um"',
-          'time.first_step="0.01 s"', "time.max_log_change=0.3", 'time.end="2 s"',
-          'time.fields_every="1e4 s"']
+          'time.first_step="2e-4 s"', "time.max_log_change=0.3", f'time.end="{END} s"',
+          'time.onset_from="1 dyn/cm**2"', 'time.fields_every="1e4 s"']
 
 
 def main() -> None:
@@ -45,7 +50,7 @@ def main() -> None:
     if comm.rank == 0:
         with open(out / "truth" / "history.csv") as f:
             h = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
-        t = np.arange(0.0, 2.0 + 1e-9, 0.1)
+        t = np.arange(0.0, END + 1e-9, 0.03)
         ht = [r["t_s"] for r in h]
         rng = np.random.default_rng(1)
         lc = np.interp(t, ht, [r["wall_contact_length_um"] for r in h])

@@ -10,6 +10,14 @@ A study file::
     [sweep]
     "parameters.wall_shear_stress" = [3.0, 6.0, 9.0]
     "shape.contact_length" = ["1 um", "2 um"]      # a full grid over all keys
+    [[plot]]                       # optional figures, plot_<name>.png: summary entries
+    name = "drag"                  # against a summary entry or a swept key, one line per
+    x = "shape_ratio"              # value of ``group`` (a swept key)
+    y = ["drag_per_shear_cm2"]
+    group = "parameters.channel_height"
+
+Without ``[[plot]]`` the main summary entries are drawn against the first swept key
+(``study.png``).
 
 ``mpirun -n N python3 -m dolfinx_leuko study STUDY.toml`` runs N / ranks_per_scene scenes at a
 time; the same command runs unchanged on a cluster. A scene that fails is a row with its
@@ -38,6 +46,18 @@ PLOTTED = ("drag_force_dyn", "torque_dyn_cm", "peak_cell_shear_ratio",
            "wall_contact_length_tp_um", "shape_ratio_tp", "peeling_zone_ratio_tp")
 
 
+class PlotSpec(BaseModel):
+    """One figure of a study: summary entries ``y`` against ``x``, a line per ``group``."""
+
+    model_config = ConfigDict(extra="forbid")
+    name: str
+    x: str
+    y: list[str]
+    group: str | None = None
+    logx: bool = False
+    logy: bool = False
+
+
 class StudyFile(BaseModel):
     """The structure of a study file."""
 
@@ -46,6 +66,7 @@ class StudyFile(BaseModel):
     base: str | dict[str, Any]
     ranks_per_scene: int = Field(1, ge=1)
     sweep: dict[str, list[Any]] = Field(default_factory=dict)
+    plot: list[PlotSpec] = Field(default_factory=list)
 
 
 def _format(v) -> str:
@@ -142,6 +163,8 @@ def run_study(path: Path, out: Path, overrides: list[str] | None = None,
     rows = sorted((r for g in gathered for r in g), key=lambda r: r["index"])
     write_study_csv(out / "study.csv", rows, list(study.sweep))
     plot_study(out, rows, list(study.sweep))
+    for spec in study.plot:
+        plot_spec(out, rows, spec)
     failed = [r for r in rows if r["error"]]
     print(f"leuko: study '{study.name or path.stem}': {len(rows)} scene(s), {len(failed)} "
           f"failed, on {ngroups} group(s) of {size} rank(s) -> {out / 'study.csv'}", flush=True)
@@ -212,6 +235,39 @@ def plot_study(out: Path, rows: list[dict], keys: list[str]) -> None:
     plt.close(fig)
     _plot_shapes(out, rows, k0)
     _plot_histories(out, rows, keys)
+
+
+def plot_spec(out: Path, rows: list[dict], spec: PlotSpec) -> None:
+    """``plot_<name>.png``: the figure a ``[[plot]]`` table asks for (failed scenes left out)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(spec.y), figsize=(4.5 * len(spec.y), 3.8), squeeze=False)
+    groups: dict = {}
+    for r in rows:
+        if not r["error"]:
+            groups.setdefault(None if spec.group is None else str(r.get(spec.group)),
+                              []).append(r)
+    for ax, y in zip(axes[0], spec.y):
+        for label, rs in groups.items():
+            pts = [(_number(r.get(spec.x)), _number(r.get(y))) for r in rs]
+            pts = sorted((a, b) for a, b in pts if a is not None and b is not None
+                         and math.isfinite(a) and math.isfinite(b))
+            if pts:
+                ax.plot(*zip(*pts), "o-", label=None if label is None else
+                        f"{spec.group.split('.')[-1]} = {label}")
+        ax.set_xlabel(spec.x)
+        ax.set_ylabel(y)
+        ax.set_xscale("log" if spec.logx else "linear")
+        ax.set_yscale("log" if spec.logy else "linear")
+        ax.grid(alpha=0.3)
+        if len(groups) > 1:
+            ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / f"plot_{spec.name}.png", dpi=110)
+    plt.close(fig)
 
 
 def _plot_shapes(out: Path, rows: list[dict], key: str) -> None:

@@ -187,16 +187,58 @@ def _peeling_time(tau_w, K_ts=3.96):
     while sim.t_p is None and sim.step < 400:
         sim.advance()
         sim.refresh_exterior()
-    contact = A.wall_contact_length(sim.shell, sim.setup.bond_length)
+    bonded = A.diagnostics(sim, {})["contact_length_um"]
+    wall = A.wall_contact_length(sim.shell, sim.setup.bond_length) * sim.R * 1e4
     sim.coupling.destroy()
-    return sim.t_p, contact
+    return sim.t_p, bonded, wall
 
 
 def test_peeling_time_trends():
     """The paper's trends: t_p falls as τ_w rises and as K_ts falls (a faster slip bond);
-    the contact at t_p grows with τ_w."""
-    (t3, c3), (t9, c9) = _peeling_time(3.0), _peeling_time(9.0)
-    t9_slip, _ = _peeling_time(9.0, K_ts=3.90)
+    the contact at t_p, bonded and touching the wall, grows with τ_w (Fig 9b)."""
+    (t3, b3, c3), (t9, b9, c9) = _peeling_time(3.0), _peeling_time(9.0)
+    t9_slip, _, _ = _peeling_time(9.0, K_ts=3.90)
     assert t3 is not None and t9 is not None and t9_slip is not None
     assert t3 > 1.5 * t9 > 1.5 * t9_slip
+    assert b9 > 1.2 * b3
     assert c9 > 1.2 * c3
+
+
+def _onset(mu_c, t_end):
+    """A flow onset (τ_w 1 → 6 at t0): the shape ratio H_c/W_c(t) up to ``t_end``."""
+    from dolfinx_leuko.scenes import adhesion as A
+
+    sc = Scene(kind="adhesion", name="t",
+               parameters={"wall_shear_stress": 6.0, "cytoplasm_viscosity": mu_c},
+               shape={"contact_length": "1.5 um"}, mesh={"edge": "40 nm", "margin": "0.3 um"},
+               time={"first_step": "2e-4 s", "max_step": "5e-4 s", "onset_from": 1.0})
+    tab, p = A._tables(sc), sc.physical()
+    sim = A.Adhesion(MPI.COMM_WORLD, p, tab, A._resolve(tab, p))
+    rows = [A.diagnostics(sim, {})]
+    sim.start_flow()
+    rows.append(A.diagnostics(sim, {}))
+    while sim.t < t_end:
+        rows.append(A.diagnostics(sim, sim.advance()))
+        sim.refresh_exterior()
+    sim.coupling.destroy()
+    return rows
+
+
+def test_flow_onset_creeps_on_the_viscous_time():
+    """After a step in τ_w the drag jumps by τ_w/τ_w0 on the t0 shape and the cell creeps at a
+    rate set by μ_c: over times too short for the bond kinetics, H_c/W_c of a cell twice as
+    viscous at 2t equals that of the first at t (the interior is Stokes flow)."""
+    a, b = _onset(100.0, 1.0e-3), _onset(200.0, 2.0e-3)
+    assert a[1]["drag_force_dyn"] / a[0]["drag_force_dyn"] == pytest.approx(6.0, rel=1e-4)
+    assert a[0]["force_balance_residual"] < 1e-8 and a[1]["force_balance_residual"] > 0.5
+    for r in a[2:] + b[2:]:
+        assert r["force_balance_residual"] < 1e-8 and r["area_error"] < 1e-12
+
+    def ratio(rows, t):
+        return np.interp(t, [r["t_s"] for r in rows[1:]], [r["shape_ratio"] for r in rows[1:]])
+
+    hw0 = a[0]["shape_ratio"]
+    for t in (5e-4, 1e-3):
+        change = ratio(a, t) - hw0
+        assert change < -2e-4  # the cell flattens
+        assert abs(ratio(b, 2 * t) - ratio(a, t)) < 0.05 * abs(change)

@@ -85,6 +85,9 @@ def test_every_study_runs_tiny(path, tmp_path_factory):
         rows = list(csv.DictReader(fh))
     assert len(rows) == len(items)
     assert all(not r["error"] for r in rows), [r["error"] for r in rows]
+    if comm.rank == 0:
+        for spec in study.plot:
+            assert (tmp / f"plot_{spec.name}.png").exists()
     if kind == "adhesion":
         for r in rows:
             assert float(r["force_balance_residual_max"]) < 1e-6

@@ -107,7 +107,7 @@ class Collection:
                 with f.open() as fh:
                     c.studies.append((f.parent, list(csv.DictReader(fh))))
             c.figures += sorted(Path(top).rglob("study.png")) + sorted(
-                Path(top).rglob("histories.png"))
+                Path(top).rglob("plot_*.png")) + sorted(Path(top).rglob("histories.png"))
         return c
 
     def of(self, kind: str) -> list[Run]:
@@ -274,8 +274,10 @@ def build_rows(c: Collection) -> list[Row]:
         grows_w = all(b > a for a, b in zip(lw, lw[1:])) if None not in lw else False
         grows_b = all(b > a for a, b in zip(lb, lb[1:]))
         r.verdict = "agrees" if grows_b else ("partly" if grows_w else "differs")
-        r.notes = ("the membrane the flow presses onto the wall grows with τ_w; the bonded "
-                   "contact hardly changes before t_p (no time to deform)")
+        r.notes = ("the flow presses more membrane onto the wall at higher τ_w; it rests near "
+                   "the bond length (wall repulsion reach 1.1 L_b) and bonds form under it"
+                   if grows_b else "the membrane the flow presses onto the wall grows with "
+                   "τ_w; the bonded contact does not (bonds cannot form under it)")
     rows.append(r)
     r = Row("t_p against K_ts (slip bonds)", "smaller K_ts shortens t_p")
     pairs = [(x.params.get("transition_stiffness"), x.summary["peeling_time_s"]) for x in

@@ -183,6 +183,8 @@ def run(scene: Scene, out: Path, comm) -> dict:
         "shape_height_um": outline.height * R * 1e4,
         "shape_width_um": outline.width * R * 1e4,
         "shape_ratio": outline.height / outline.width,
+        # H_c/D with D the half height of the channel (the paper's 2D = 30 µm; Fig 7)
+        "height_over_half_channel": outline.height * R / (0.5 * p.channel_height),
         "cut_points_um": [c * R * 1e4 for c in (*outline.start, *outline.end)],
         "h_cut_um": h_cut * R * 1e4,
         "reynolds_number": flow.re,
