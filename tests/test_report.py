@@ -5,10 +5,11 @@ import json
 from dolfinx_leuko.io.report import write
 
 
-def _run(folder, tau, tp, nb0=1.2685e10, commit="abc123"):
+def _run(folder, tau, tp, nb0=1.2685e10, commit="abc123", onset=None):
     folder.mkdir(parents=True)
     (folder / "summary.json").write_text(json.dumps({
         "kind": "adhesion", "peeling_time_s": tp, "initial_bond_density_cm2": nb0,
+        "onset_from_dyn_cm2": onset,
         "contact_length_tp_um": 2.0, "wall_contact_length_tp_um": 2.0 + tau,
         "parameters": {"wall_shear_stress": tau, "receptor_density": 3e10,
                        "ligand_density": 3e10, "bending_stiffness": 1.15e-9,
@@ -35,3 +36,12 @@ def test_report_says_when_the_paper_is_not_met(tmp_path):
     trend = next(line for line in md.splitlines() if line.startswith("| t_p against τ_w"))
     assert "| differs |" in trend
     assert "no run here speaks to it" in md  # e.g. the Fig 7 minimum: no drag study given
+
+
+def test_a_flow_onset_is_not_the_papers_t0(tmp_path):
+    """A run started from τ_w0 (time.onset_from) does not enter the t0/t_p comparisons."""
+    _run(tmp_path / "runs" / "a", 3.0, 1.2)
+    _run(tmp_path / "runs" / "b", 9.0, 0.4, onset=1.0)
+    md = write(tmp_path / "rep", [tmp_path / "runs"]).read_text()
+    trend = next(line for line in md.splitlines() if line.startswith("| t_p against τ_w"))
+    assert "no run here speaks to it" in trend

@@ -65,7 +65,12 @@ class Run:
         return f"`{self.path}` (scene.toml, commit {commit})"
 
     def is_table1(self, *except_keys: str) -> bool:
-        """Whether the run has the Table 1 values (but for ``except_keys``)."""
+        """Whether the run has Table 1's values (but ``except_keys``) and the paper's t0.
+
+        A flow onset (``time.onset_from``) is not the paper's t0.
+        """
+        if self.summary.get("onset_from_dyn_cm2") is not None:
+            return False
         return all(abs(self.params.get(k, v) - v) <= 1e-9 * abs(v) for k, v in TABLE1.items()
                    if k not in except_keys)
 
@@ -321,11 +326,76 @@ def build_rows(c: Collection) -> list[Row]:
     return rows
 
 
+def fig6(c: Collection, out: Path) -> Path | None:
+    """Fig 6: F_s, T_z and F_s/τ_w, T_z/τ_w against τ_w.
+
+    The rigid t0 caps (drag runs, per contact length), the deformable cell at t0 and t_p
+    (Table 1 adhesion runs) and the Goldman–Cox–Brenner sphere of the cell's radius.
+    """
+    caps: dict = {}
+    gold = []
+    for r in c.of("drag"):
+        sc = r.scene()
+        shape = sc.get("shape", {}) or {}
+        if shape.get("type", "cap") != "cap" or "drag_force_dyn" not in r.summary:
+            continue
+        tau = _tau(r)
+        lc = (shape.get("contact_length")
+              or f"{r.params.get('initial_contact_length', 2e-4) * 1e4:g} um")
+        caps.setdefault(str(lc), []).append((tau, r.summary["drag_force_dyn"],
+                                             abs(r.summary["torque_dyn_cm"])))
+        if r.summary.get("goldman_drag_force_dyn"):
+            gold.append((tau, r.summary["goldman_drag_force_dyn"],
+                         abs(r.summary.get("goldman_torque_dyn_cm", float("nan")))))
+    adh = {}
+    for r in c.of("adhesion"):
+        if r.is_table1() and r.summary.get("drag_force_tp_dyn"):
+            adh[_tau(r)] = r.summary
+    if not caps and not adh:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 4, figsize=(17, 3.8))
+
+    def line(pts, label, style):
+        pts = sorted(set(pts))
+        if not pts:
+            return
+        t = [p[0] for p in pts]
+        for k, (i, per) in enumerate(((1, False), (2, False), (1, True), (2, True))):
+            ax[k].plot(t, [p[i] / (p[0] if per else 1.0) for p in pts], style, label=label)
+
+    for lc, pts in sorted(caps.items()):
+        line(pts, f"rigid cap, L_c = {lc}", "o-")
+    line(gold, "sphere (Goldman et al.)", "k--")
+    taus = sorted(adh)
+    for when in ("t0", "tp"):
+        line([(t, adh[t][f"drag_force_{when}_dyn"], abs(adh[t][f"torque_{when}_dyn_cm"]))
+              for t in taus], f"deformable, {'t0' if when == 't0' else 't_p'}",
+             "s-" if when == "t0" else "^:")
+    for a, y in zip(ax, ("F_s (dyn)", "|T_z| (dyn cm)", "F_s/τ_w (cm²)", "|T_z|/τ_w (cm³)")):
+        a.set_xlabel("τ_w (dyn/cm²)")
+        a.set_ylabel(y)
+        a.grid(alpha=0.3)
+    ax[0].legend(fontsize=7)
+    fig.tight_layout()
+    path = out / "fig6.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def write(out: Path, folders: list[Path]) -> Path:
     """Write report.md and report.html; returns the Markdown path."""
     c = Collection.scan(folders)
     rows = build_rows(c)
     out.mkdir(parents=True, exist_ok=True)
+    f6 = fig6(c, out)
+    if f6 is not None:
+        c.figures.insert(0, f6)
     md = ["# dolfinx_leuko against Dong et al. (1999)", "",
           f"{len(c.runs)} scene runs and {len(c.studies)} studies read from "
           + ", ".join(f"`{f}`" for f in folders) + ".", "",

@@ -533,7 +533,8 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
     writer.checkpoint(sim)
     writer.fields(sim, "end", force=True)
     summary = writer.summary(sim, stopped, time.perf_counter() - wall0, p)
-    summary.update(scene=scene.name, kind="adhesion", parameters=p.values,
+    summary.update(scene=scene.name, kind="adhesion", onset_from_dyn_cm2=r["onset_from"],
+                   parameters=p.values,
                    provenance=provenance(), timing_s=sim.timing)
     write_json(out_dir / "summary.json", summary, comm)
     write_resolved(out_dir, scene, {"adhesion": tab.model_dump()}, comm)
