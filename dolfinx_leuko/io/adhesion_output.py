@@ -5,6 +5,8 @@
 - ``fields/``: VTX (ParaView: open the ``.bp`` folders) of the exterior flow and of the
   interior flow, and CSV of the shape and N_b(S), every ``fields_every`` seconds, at t_p and
   at the end.
+- ``render_t0.png``, ``render_tp.png``: the speed of the blood and of the cytoplasm near the
+  cell at t0 and t_p, the membrane and streamlines (:mod:`dolfinx_leuko.io.renders`).
 - ``checkpoint/``: one ``.npz`` per rank (the shell's unknowns and fields, bonds, anchors,
   the interior mesh, the clock), written atomically; ``./leuko run --resume DIR`` continues
   from it on the same number of ranks.
@@ -85,6 +87,7 @@ class Writer:
             if self.comm.rank == 0:
                 print(f"leuko: exterior fields not written ({e})", flush=True)
         v = sim.coupling.boundary_velocity() if sim.coupling.dt else None  # collective
+        u = None
         if self.comm.rank == 0 and v is not None:
             from mpi4py import MPI
 
@@ -93,6 +96,7 @@ class Writer:
                 w.write(sim.t)
         R_um = sim.R * 1e4
         xs = sim.shell.shape()
+        self._render(sim, label, u, xs)
         s, N = sim.bonds.profile()
         if self.comm.rank == 0:
             write_csv(d / f"shape_{tag}.csv", {"sigma_um": xs[:, 0] * R_um,
@@ -101,6 +105,27 @@ class Writer:
             write_csv(d / f"bonds_{tag}.csv", {"sigma_um": s * R_um,
                                                "bond_density_cm2": N / sim.R**2}, self.comm,
                       header=f"N_b(S) at t = {sim.t:.6g} s")
+
+    def _render(self, sim, label: str, u, xs) -> None:
+        """render_t0.png (the first fields, t = 0) and render_tp.png (t_p); collective.
+
+        ``u``: the interior velocity (rank 0, None if there is no interior flow yet),
+        ``xs``: the shell's shape (rank 0). A picture is not worth a run: any failure is one
+        line on rank 0.
+        """
+        name = "tp" if label == "tp" else "t0" if abs(sim.t) < 1e-12 and label != "end" else None
+        if name is None:
+            return
+        title = (f"t0: t = {sim.t:.4g} s" if name == "t0" else f"t_p: t = {sim.t:.4f} s")
+        title += (f"    wall shear stress {sim.p.wall_shear_stress:g} dyn/cm², "
+                  f"cytoplasm {sim.p.cytoplasm_viscosity:g} P")
+        try:
+            from dolfinx_leuko.io.renders import render_state
+
+            render_state(self.out / f"render_{name}.png", sim, u, xs, title)
+        except Exception as e:  # a picture is not worth a run
+            if self.comm.rank == 0:
+                print(f"leuko: render not written ({e})", flush=True)
 
     # -- checkpoints ------------------------------------------------------------------------
     def checkpoint(self, sim) -> None:
