@@ -247,7 +247,7 @@ def render(path: Path, exterior, interior, outline: np.ndarray, title: str,
         pl.set_background("white")
         if exterior is not None:
             ext = _clip(exterior, win)
-            pl.add_mesh(ext, scalars="speed", cmap="viridis", show_edges=False,
+            pl.add_mesh(ext, scalars="speed", cmap="viridis", show_edges=False, lighting=False,
                         clim=[0.0, float(ext["speed"].max())],
                         scalar_bar_args={**bar, "title": "blood |u| (µm/s)",
                                          "position_x": 0.08, "fmt": "%.0f"})
@@ -268,14 +268,15 @@ def render(path: Path, exterior, interior, outline: np.ndarray, title: str,
                     pass
         if interior is not None:
             inner = _clip(interior, win)
-            pl.add_mesh(inner, scalars="speed", cmap="inferno", show_edges=False,
+            inner.points[:, 2] += 1e-3 * (win.y1 - win.y0)  # above the blood where they touch
+            pl.add_mesh(inner, scalars="speed", cmap="inferno", show_edges=False, lighting=False,
                         clim=[0.0, float(inner["speed"].max())],
                         scalar_bar_args={**bar, "title": "cytoplasm |u| (µm/s)",
                                          "position_x": 0.56})
         else:
             cell = pv.PolyData(np.column_stack([outline, np.zeros(len(outline))]),
                                faces=np.concatenate([[len(outline)], np.arange(len(outline))]))
-            pl.add_mesh(cell.triangulate(), color="#d9d9d9", show_scalar_bar=False)
+            pl.add_mesh(cell.triangulate(), color="#d9d9d9", lighting=False)
             pl.add_text("no cytoplasmic flow at this instant", position=(0.58 * size[0], 22),
                         font_size=12, **text)
         ring = np.vstack([outline, outline[:1]])
