@@ -3,9 +3,9 @@
 One picture of the region near the cell: the speed |u| of the blood in the channel and of the
 cytoplasm in the cell, each with its own colour bar in µm/s (the cytoplasm moves a few orders
 of magnitude slower than the blood, so one common scale would show it as uniform), the
-membrane as a line, the wall and a few streamlines of the exterior flow. Lengths in µm, the
-time in the title in s. The adhesion scene writes ``render_t0.png`` and ``render_tp.png`` in
-the run folder (:class:`dolfinx_leuko.io.adhesion_output.Writer`).
+membrane as a line, the wall, streamlines of the exterior flow and arrows of the interior
+one. Lengths in µm, the time in the title in s. The adhesion scene writes ``render_t0.png``
+and ``render_tp.png`` in the run folder (:class:`dolfinx_leuko.io.adhesion_output.Writer`).
 
 The velocity fields are put into pyvista exactly as DOLFINx holds them: the Lagrange cells of
 the function space (P2: six-node triangles) with the nodal values, no resampling. A function
@@ -193,7 +193,7 @@ def _axes(pl, win: Window) -> None:
 
     w, h = win.x1 - win.x0, win.y1 - win.y0
     step = next(s for s in (0.5, 1, 2, 4, 5, 10, 20, 50, 100) if w / s <= 9)
-    z = 0.02
+    z = 1e-2 * h
     frame = np.array([[win.x0, win.y0, z], [win.x1, win.y0, z], [win.x1, win.y1, z],
                       [win.x0, win.y1, z], [win.x0, win.y0, z]])
     pl.add_mesh(pv.lines_from_points(frame), color="black", line_width=1.5)
@@ -224,14 +224,38 @@ def _axes(pl, win: Window) -> None:
                         **lab)
 
 
+def _arrows(pl, inner, n: int, z: float) -> None:
+    """Arrows of the cytoplasm's velocity on an n-across lattice inside the cell, at height z."""
+    import pyvista as pv
+
+    b = inner.bounds
+    d = max(b[1] - b[0], b[3] - b[2]) / n
+    xs = np.arange(b[0] + 0.5 * d, b[1], d)
+    ys = np.arange(b[2] + 0.5 * d, b[3], d)
+    X, Y = np.meshgrid(xs, ys)
+    pts = np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, 0.5 * (b[4] + b[5]))])
+    sampled = pv.PolyData(pts).sample(inner)
+    keep = np.asarray(sampled["vtkValidPointMask"], bool)
+    top = float(inner["speed"].max())
+    if top <= 0.0 or not keep.any():
+        return
+    probe = pv.PolyData(np.column_stack([pts[keep, :2], np.full(keep.sum(), z)]))
+    probe["u"] = np.asarray(sampled["u"])[keep]
+    probe["speed"] = np.linalg.norm(probe["u"], axis=1)
+    glyphs = probe.glyph(orient="u", scale="speed", factor=0.9 * d / top,
+                         geom=pv.Arrow(tip_length=0.35, tip_radius=0.12, shaft_radius=0.04))
+    pl.add_mesh(glyphs, color="#7fd8ff", lighting=False)
+
+
 def render(path: Path, exterior, interior, outline: np.ndarray, title: str,
-           window: Window | None = None, streamlines: int = 14,
+           window: Window | None = None, streamlines: int = 14, arrows: int = 9,
            size: tuple[int, int] = (1600, 1000)) -> Path:
     """Write a PNG (rank 0): exterior and interior speed, the outline, the wall, streamlines.
 
     ``exterior`` and ``interior`` are grids from :func:`gather_grid` in µm and µm/s (either
     may be None); ``outline`` is (n, 2) in µm, a closed curve (the first point is repeated
-    here).
+    here). ``streamlines``: seeds of exterior streamlines at the window's upstream edge,
+    ``arrows``: arrows of the interior velocity across the cell (0: none).
     """
     ensure_display()
     import pyvista as pv
@@ -240,7 +264,7 @@ def render(path: Path, exterior, interior, outline: np.ndarray, title: str,
     outline = np.asarray(outline, dtype=float)
     win = window or Window.around(outline, margin=1.5 * np.ptp(outline[:, 1]) / 2)
     text = {"color": "black", "font": "arial"}
-    bar = dict(vertical=False, height=0.06, width=0.36, position_y=0.05, title_font_size=22,
+    bar = dict(vertical=False, height=0.06, width=0.36, position_y=0.07, title_font_size=22,
                label_font_size=18, n_labels=5, fmt="%.3g", color="black")
     pl = pv.Plotter(off_screen=True, window_size=list(size))
     try:
@@ -269,6 +293,11 @@ def render(path: Path, exterior, interior, outline: np.ndarray, title: str,
         if interior is not None:
             inner = _clip(interior, win)
             inner.points[:, 2] += 1e-3 * (win.y1 - win.y0)  # above the blood where they touch
+            if arrows:
+                try:
+                    _arrows(pl, inner, arrows, z=3e-3 * (win.y1 - win.y0))
+                except Exception:  # arrows are decoration
+                    pass
             pl.add_mesh(inner, scalars="speed", cmap="inferno", show_edges=False, lighting=False,
                         clim=[0.0, float(inner["speed"].max())],
                         scalar_bar_args={**bar, "title": "cytoplasm |u| (µm/s)",
@@ -280,9 +309,10 @@ def render(path: Path, exterior, interior, outline: np.ndarray, title: str,
             pl.add_text("no cytoplasmic flow at this instant", position=(0.58 * size[0], 22),
                         font_size=12, **text)
         ring = np.vstack([outline, outline[:1]])
-        pl.add_mesh(pv.lines_from_points(np.column_stack([ring, np.full(len(ring), 0.01)])),
+        zl = 6e-3 * (win.y1 - win.y0)  # lines above the cytoplasm and its arrows
+        pl.add_mesh(pv.lines_from_points(np.column_stack([ring, np.full(len(ring), zl)])),
                     color="black", line_width=3)
-        pl.add_mesh(pv.Line((win.x0, 0.0, 0.01), (win.x1, 0.0, 0.01)), color="#4d4d4d",
+        pl.add_mesh(pv.Line((win.x0, 0.0, zl), (win.x1, 0.0, zl)), color="#4d4d4d",
                     line_width=5)
         pl.add_text(title, position="upper_edge", font_size=16, **text)
         _axes(pl, win)
