@@ -121,8 +121,8 @@ class Writer:
 
             title = (f"t0: t = {sim.t:.4g} s" if name == "t0" else
                      f"t_p = {sim.t_p:.4f} s (the step at t = {sim.t:.4f} s)")
-            title += (f"    wall shear stress {sim.p.wall_shear_stress:g} dyn/cm², "
-                      f"cytoplasm {sim.p.cytoplasm_viscosity:g} P")
+            title += (f"\nwall shear stress {sim.p.wall_shear_stress:g} dyn/cm², "
+                      f"cytoplasm viscosity {sim.p.cytoplasm_viscosity:g} P")
             render_state(self.out / f"render_{name}.png", sim, u, xs, title)
         except Exception as e:  # a picture is not worth a run
             if self.comm.rank == 0:

@@ -242,7 +242,7 @@ def _arrows(pl, inner, n: int, z: float) -> None:
     probe = pv.PolyData(np.column_stack([pts[keep, :2], np.full(keep.sum(), z)]))
     probe["u"] = np.asarray(sampled["u"])[keep]
     probe["speed"] = np.linalg.norm(probe["u"], axis=1)
-    glyphs = probe.glyph(orient="u", scale="speed", factor=0.9 * d / top,
+    glyphs = probe.glyph(orient="u", scale="speed", factor=0.75 * d / top,
                          geom=pv.Arrow(tip_length=0.35, tip_radius=0.12, shaft_radius=0.04))
     pl.add_mesh(glyphs, color="#7fd8ff", lighting=False)
 
@@ -254,8 +254,9 @@ def render(path: Path, exterior, interior, outline: np.ndarray, title: str,
 
     ``exterior`` and ``interior`` are grids from :func:`gather_grid` in µm and µm/s (either
     may be None); ``outline`` is (n, 2) in µm, a closed curve (the first point is repeated
-    here). ``streamlines``: seeds of exterior streamlines at the window's upstream edge,
-    ``arrows``: arrows of the interior velocity across the cell (0: none).
+    here); ``title`` may have several lines. ``streamlines``: seeds of exterior streamlines
+    at the window's upstream edge, ``arrows``: arrows of the interior velocity across the cell
+    (0: none).
     """
     ensure_display()
     import pyvista as pv
@@ -314,7 +315,7 @@ def render(path: Path, exterior, interior, outline: np.ndarray, title: str,
                     color="black", line_width=3)
         pl.add_mesh(pv.Line((win.x0, 0.0, zl), (win.x1, 0.0, zl)), color="#4d4d4d",
                     line_width=5)
-        pl.add_text(title, position="upper_edge", font_size=16, **text)
+        pl.add_text(title, position="upper_edge", font_size=14, **text)
         _axes(pl, win)
         pl.view_xy()
         pl.enable_parallel_projection()
