@@ -130,6 +130,46 @@ def test_render_failure_is_one_line(tmp_path, capsys):
 def test_no_display_and_no_xvfb_is_an_error(monkeypatch):
     """Without X and Xvfb the picture is refused before VTK is touched (it would abort)."""
     monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.setattr(renders, "_XVFB", None)  # not the server an earlier test started
     monkeypatch.setattr(renders.shutil, "which", lambda name: None)
     with pytest.raises(RuntimeError, match="Xvfb"):
         renders.ensure_display()
+
+
+def _alive(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def test_private_xvfb_is_restarted_and_dies_with_its_process(monkeypatch, repo):
+    """A dead private Xvfb is replaced on the next call; the server of a killed process
+    (SIGKILL: no atexit) goes with it."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    renders.ensure_display()
+    first = renders._XVFB
+    assert first is not None and first.poll() is None
+    first.kill()
+    first.wait()
+    renders.ensure_display()
+    assert renders._XVFB is not first and renders._XVFB.poll() is None
+    child = subprocess.Popen(
+        [sys.executable, "-c", "import os, time\nos.environ.pop('DISPLAY', None)\n"
+         "from dolfinx_leuko.io import renders\nrenders.ensure_display()\n"
+         "print(renders._XVFB.pid, flush=True)\ntime.sleep(60)"],
+        stdout=subprocess.PIPE, text=True, cwd=repo)
+    pid = int(child.stdout.readline())
+    assert _alive(pid)
+    child.send_signal(signal.SIGKILL)
+    child.wait()
+    deadline = time.monotonic() + 10.0
+    while _alive(pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _alive(pid)

@@ -36,22 +36,36 @@ from pathlib import Path
 
 import numpy as np
 
-_XVFB: subprocess.Popen | None = None
+_XVFB: subprocess.Popen | None = None  # the private X server of this process, if any
+_XVFB_DISPLAY = ""
 
 
 # -- the display ----------------------------------------------------------------------------
 def ensure_display(timeout: float = 20.0) -> str:
-    """An X display for VTK: ``$DISPLAY`` if set, else a private Xvfb (started once)."""
-    global _XVFB
+    """An X display for VTK: ``$DISPLAY`` if set, else a private Xvfb (started once).
+
+    The Xvfb gets SIGTERM when this process dies (``setpriv --pdeathsig``: a killed MPI rank
+    leaves no server behind) and is stopped at exit; if it has died it is started anew.
+    """
+    global _XVFB, _XVFB_DISPLAY
+    current = os.environ.get("DISPLAY", "")
+    if _XVFB is not None and current in ("", _XVFB_DISPLAY):
+        if _XVFB.poll() is None:
+            os.environ["DISPLAY"] = _XVFB_DISPLAY
+            return _XVFB_DISPLAY
+        os.environ.pop("DISPLAY", None)  # our server has gone: start another
+        _XVFB = None
     if os.environ.get("DISPLAY"):
         return os.environ["DISPLAY"]
     exe = shutil.which("Xvfb")
     if exe is None:
         raise RuntimeError("no X display and no Xvfb (Debian package xvfb) to start one")
+    guard = ["setpriv", "--pdeathsig", "TERM"] if shutil.which("setpriv") else []
     r, w = os.pipe()
     try:
         proc = subprocess.Popen(
-            [exe, "-displayfd", str(w), "-screen", "0", "1920x1200x24", "-nolisten", "tcp"],
+            [*guard, exe, "-displayfd", str(w), "-screen", "0", "1920x1200x24",
+             "-nolisten", "tcp"],
             pass_fds=(w,), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL)
     finally:
@@ -70,13 +84,15 @@ def ensure_display(timeout: float = 20.0) -> str:
     finally:
         os.close(r)
     number = data.decode().strip()
-    if not number.isdigit():
-        proc.kill()
+    if not number.isdigit() or proc.poll() is not None:
+        if proc.poll() is None:
+            proc.kill()
         proc.wait()
-        raise RuntimeError(f"Xvfb did not start (exit status {proc.poll()})")
-    _XVFB = proc
-    atexit.register(_stop_xvfb)
-    os.environ["DISPLAY"] = f":{number}"
+        raise RuntimeError(f"Xvfb did not start (exit status {proc.returncode})")
+    if not _XVFB_DISPLAY:
+        atexit.register(_stop_xvfb)
+    _XVFB, _XVFB_DISPLAY = proc, f":{number}"
+    os.environ["DISPLAY"] = _XVFB_DISPLAY
     return os.environ["DISPLAY"]
 
 
