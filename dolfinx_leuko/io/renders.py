@@ -117,7 +117,7 @@ def _local_part(u) -> dict:
     n = imap.size_local
     topo, types, x = dolfinx.plot.vtk_mesh(V)
     nper = int(topo[0]) if len(topo) else 0
-    cells = topo.reshape(-1, nper + 1)[:, 1:] if nper else np.zeros((0, 0), np.int64)
+    cells = topo.reshape(-1, nper + 1)[:, 1:] if nper else np.zeros((0, 0), np.int32)
     glob = imap.local_to_global(np.arange(n + imap.num_ghosts, dtype=np.int32))
     vals = u.x.array.reshape(-1, bs)
     return {"nodes": glob[:n].astype(np.int64), "x": x[:n, :2].copy(),
