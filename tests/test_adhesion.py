@@ -124,14 +124,15 @@ def _simulation(comm, steps, **time_table):
 @pytest.mark.parallel
 def test_balance_laws_on_every_step():
     """Exterior traction + bonds balance to solver tolerance and the area is kept, at every
-    step; the trailing-edge bonds decay and the step grows."""
+    step; the trailing-edge bonds decay and bonds form under the membrane that the flow
+    presses onto the wall (the bonded contact grows)."""
     sim, rows = _simulation(MPI.COMM_WORLD, 12)
     for r in rows:
         assert r["force_balance_residual"] < 1e-8
         assert r["area_error"] < 1e-12
     edge = [r["edge_density_ratio"] for r in rows]
     assert all(b < a for a, b in zip(edge, edge[1:]))
-    assert rows[-1]["dt_s"] > rows[0]["dt_s"]
+    assert rows[-1]["contact_length_um"] > 1.1 * rows[0]["contact_length_um"]
     sim.coupling.destroy()
 
 
