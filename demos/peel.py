@@ -22,3 +22,6 @@ if MPI.COMM_WORLD.rank == 0:
     tp = summary["first_rupture_time_s"]
     assert tp is not None and tp > 0, "the trailing edge did not rupture"
     print(f"t_p (N_b at the trailing edge reaches N_bc) = {tp:.4f} s")
+    td = summary["detachment_time_s"]
+    print("detachment (onset of the runaway) = "
+          + (f"{td:.4f} s" if td is not None else f"not reached by {summary['steps']} steps"))

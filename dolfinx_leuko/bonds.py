@@ -184,6 +184,23 @@ class BondState:
         t = (np.log(self.N_c) - a) / (b - a) if b != a else 0.0
         return float(s[k - 1] + t * (s[k] - s[k - 1]))
 
+    def bonded_length(self, zone: tuple[float, float]) -> float:
+        """The reference length of the zone where N_b ≥ N_bc (log-linear between dofs)."""
+        s, N = self.profile()
+        inside = (s >= zone[0] - 1e-12) & (s <= zone[1] + 1e-12)
+        s, N = s[inside], N[inside]
+        if len(s) < 2:
+            return 0.0
+        g = np.log(np.maximum(N, 1e-300)) - np.log(self.N_c)  # ≥ 0 where bonded
+        total = 0.0
+        for k in range(len(s) - 1):
+            a, b, ds = g[k], g[k + 1], s[k + 1] - s[k]
+            if a >= 0 and b >= 0:
+                total += ds
+            elif a >= 0 or b >= 0:
+                total += ds * max(a, b) / abs(b - a)
+        return float(total)
+
     def edge_speed_eq11(self, zone, dNdt_profile) -> float | None:
         """V_p (Lagrangian, σ per s) from eq 11 at P_c: −(∂N/∂t)/(∂N/∂σ).
 

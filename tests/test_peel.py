@@ -44,6 +44,30 @@ def test_peeling_front():
     assert v11 == pytest.approx(ls, rel=0.01)
 
 
+def test_detachment_is_the_runaway():
+    # 0.25 dyn/cm pulls the ring off (scenes/peel.toml); coarse zone (40 nm) for speed: the
+    # convergence of the detachment time under refinement is benchmarks/peel.py
+    h = simulate(MPI.COMM_WORLD, P, 2e-4, 0.25, 4e-6, 10.0, max_change=0.04)
+    assert not h.stopped and h.fronts_meet is not None
+    assert h.first_rupture < 0.5 * h.detachment  # not the first rupture
+    # the onset of the runaway: the bonds left reach L_b, then 2 L_b and 4 L_b, then the
+    # fronts meet, all within a fraction of a per cent of the detachment time
+    for later in (h.runaway_time(2.0), h.runaway_time(4.0), h.fronts_meet):
+        assert h.detachment <= later < h.detachment * 1.002
+    t = np.array(h.t)
+    bonded = np.array(h.bonded_length)
+    assert bonded[t < h.detachment].min() > 0.01  # ~40 nm of bonds are left at the onset
+
+
+def test_soft_wall_limit_point():
+    # with a soft wall the base sinks below L_b, the compressed bonds tip over sideways and
+    # the quasi-static branch ends at a limit point, reported as such, not as a detachment
+    h = simulate(MPI.COMM_WORLD, P, 2e-4, 0.128, 4e-6, 3.0, max_change=0.04,
+                 repulsion_stiffness=1e4)
+    assert h.detachment is None and h.fronts_meet is None
+    assert "limit point" in h.stopped and h.stiffness_ratio < 0.05
+
+
 @pytest.mark.parallel
 def test_peel_serial_equals_parallel():
     if MPI.COMM_WORLD.size == 1:

@@ -5,14 +5,38 @@ The ring of Table 1 is held by bonds at N_b0 (eq 10) on a material zone of lengt
 uniform upward load of resultant ``load.pull`` (force per unit width, dyn/cm). Time
 stepping is operator splitting: the shell in elastic equilibrium with the current bonds,
 then the bond density advanced by the kinetics (exact Riccati step at the current stretch,
-eqs 7-9), the step limited by the change of N_b. The trailing edge P_c (where N_b = N_bc on
-the upstream side) and its speed V_p (eq 11 and the level-set speed) are recorded until the
-fronts meet (detachment) or ``time.end``. If no equilibrium is found even for a tiny step,
-the run stops there, says so (``stopped`` in the summary) and keeps what it computed.
+eqs 7-9), the step limited by the change of N_b; bonds that form attach to the wall under
+the membrane (as in the adhesion scene). The trailing edge P_c (where N_b = N_bc on the
+upstream side) and its speed V_p (eq 11 and the level-set speed) are recorded until the
+fronts meet or ``time.end``.
 
-Scene tables: ``[shape] contact_length``; ``[load] pull`` (dyn/cm, default 2e-3);
-``[mesh] edge`` (element size in the zone, default 20 nm), ``[time] end`` (s, default 30),
-``max_change`` (fraction of N_b0 per step, default 0.02), ``max_step`` (s, default 0.05).
+Detachment. The bonds are linear springs, so an equilibrium exists while any bond is left;
+but as the bonded zone shrinks the stretch of the bonds left grows, K− ∝ exp((K_s − K_ts)
+ξ²/2k_BT) with it, and the end is a finite-time runaway. The detachment time is the onset
+of that runaway: the first time the largest stretch of a bond still above N_bc reaches
+``time.detach_stretch`` × L_b (default 1: there K− = e^{(K_s−K_ts)L_b²/2k_BT} K−0 ≈ 1e5 K−0
+for Table 1, and the bonds left go within milliseconds), counted only if the fronts then
+meet (the ring comes off). The time hardly depends on the threshold (``benchmarks/peel.py``
+tabulates 1, 2 and 4 L_b, the bonded length falling below 0.1 µm and the fronts meeting).
+It is not the first rupture at the zone end (``first_rupture``, the paper's t_p).
+
+The wall. The membrane is kept off the wall by the repulsion of ``parameters.
+repulsion_reach``; its stiffness ``load.repulsion_stiffness`` (units B/R_c³ per reference
+length, default 1e6) is stiff enough that the base pressed onto the wall by the interior
+pressure rests at the reach. With a soft wall (1e4, the adhered-ring default) the base
+sinks below the bond length, the bonds under it are compressed, and compressed
+pin-jointed springs tip sideways: the quasi-static branch ends at a limit point (the
+smallest eigenvalue of the tangent stiffness goes to zero, in a mode where the membrane
+slides along the wall) long before the ring comes off.
+
+If no equilibrium is found even for a tiny step, the run stops there and says so
+(``stopped`` in the summary), telling a limit point (the tangent stiffness nearly singular)
+from a solver failure, and keeps what it computed.
+
+Scene tables: ``[shape] contact_length``; ``[load] pull`` (dyn/cm, default 2e-3),
+``repulsion_stiffness`` (default 1e6); ``[mesh] edge`` (element size in the zone, default
+20 nm), ``[time] end`` (s, default 30), ``max_change`` (fraction of N_b0 per step, default
+0.02), ``max_step`` (s, default 0.05), ``detach_stretch`` (default 1).
 """
 
 from __future__ import annotations
@@ -48,6 +72,8 @@ class PeelTables(BaseModel):
     max_change: float = 0.02
     max_step: float | str = 0.05
     rate_law: str = "dembo"
+    detach_stretch: float = 1.0
+    repulsion_stiffness: float = 1e6
 
 
 @dataclass
@@ -59,12 +85,40 @@ class PeelHistory:
     speed_eq11: list = field(default_factory=list)
     bonds_total: list = field(default_factory=list)
     max_bond_force: list = field(default_factory=list)
+    max_stretch: list = field(default_factory=list)
+    bonded_length: list = field(default_factory=list)
     newton: list = field(default_factory=list)
+    residual: list = field(default_factory=list)
     profiles: list = field(default_factory=list)
     first_rupture: float | None = None
     detachment: float | None = None
+    fronts_meet: float | None = None
+    detach_stretch: float = 1.0
+    stiffness_ratio: float | None = None
     stopped: str = ""
     steps: int = 0
+
+    def runaway_time(self, stretch: float) -> float | None:
+        """First time the largest bond stretch reaches ``stretch`` L_b (linear in time)."""
+        xs = np.asarray(self.max_stretch, dtype=float)
+        k = np.flatnonzero(xs >= stretch)
+        if not len(k):
+            return None
+        k = int(k[0])
+        if k == 0:
+            return float(self.t[0])
+        a, b = xs[k - 1], xs[k]
+        return float(self.t[k - 1] + (self.t[k] - self.t[k - 1]) * (stretch - a) / (b - a))
+
+    def shrink_time(self, length: float) -> float | None:
+        """First time the bonded length falls below ``length`` (σ units, linear in time)."""
+        bl = np.asarray(self.bonded_length, dtype=float)
+        k = np.flatnonzero(bl < length)
+        if not len(k) or k[0] == 0:
+            return None
+        k = int(k[0])
+        a, b = bl[k - 1], bl[k]
+        return float(self.t[k - 1] + (self.t[k] - self.t[k - 1]) * (a - length) / (a - b))
 
     def level_set_speed(self) -> np.ndarray:
         """dP_c/dt from the recorded edge positions (central differences)."""
@@ -75,18 +129,25 @@ class PeelHistory:
 
 def simulate(comm, p, zone_length: float, pull: float, edge: float, t_end: float,
              max_change: float = 0.02, max_step: float = 0.05, law: str = "dembo",
-             keep_profiles: int = 6, progress=None) -> PeelHistory:
-    """Run the peel problem; lengths in cm, pull in dyn/cm (per unit width), times in s."""
+             keep_profiles: int = 6, progress=None, detach_stretch: float = 1.0,
+             repulsion_stiffness: float = 1e6) -> PeelHistory:
+    """Run the peel problem; lengths in cm, pull in dyn/cm (per unit width), times in s.
+
+    ``detach_stretch``: the detachment threshold (units of L_b, see the module);
+    ``repulsion_stiffness``: of the wall (units B/R_c³ per reference length).
+    """
     R, B = p.cell_radius, p.bending_stiffness
     setup = AdhesionSetup.from_parameters(p, zone_length, fine=edge / R, fine_zone=True,
-                                          body_load=(0.0, pull / (2 * math.pi * R) * R**3 / B))
+                                          body_load=(0.0, pull / (2 * math.pi * R) * R**3 / B),
+                                          repulsion_stiffness=repulsion_stiffness)
     material = ShellMaterial.from_parameters(p)
     shell = solve_adhered_ring(comm, material, p.reference_area / R**2, setup,
                                context="peel: initial equilibrium")
+    lam0 = softest_eigenvalue(shell)
     data = KineticsData.from_parameters(p, law)
     bonds = BondState(shell, data, R, setup.bond_length, reach=setup.bond_length)
     zone = (-0.5 * setup.zone_length, 0.5 * setup.zone_length)
-    h = PeelHistory()
+    h = PeelHistory(detach_stretch=detach_stretch)
     t, dt = 0.0, min(max_step, 1e-3)
 
     def record(with_speed=True):
@@ -102,9 +163,14 @@ def simulate(comm, p, zone_length: float, pull: float, edge: float, t_end: float
         s, N = bonds.profile()
         h.bonds_total.append(float(np.trapezoid(N[(s >= zone[0]) & (s <= zone[1])],
                                                 s[(s >= zone[0]) & (s <= zone[1])])))
-        f = setup.bond_stiffness * np.abs(xi) * (bonds.N.x.array > bonds.N_c)
+        bonded = bonds.N.x.array > bonds.N_c
+        f = setup.bond_stiffness * np.abs(xi) * bonded
         h.max_bond_force.append(shell.comm.allreduce(float(f.max(initial=0.0)),
                                                      op=MPI.MAX))
+        h.max_stretch.append(shell.comm.allreduce(
+            float((np.maximum(xi, 0.0) * bonded).max(initial=0.0)), op=MPI.MAX)
+            / setup.bond_length)
+        h.bonded_length.append(bonds.bonded_length(zone))
         return s, N
 
     s0, N0 = record(with_speed=False)
@@ -115,25 +181,36 @@ def simulate(comm, p, zone_length: float, pull: float, edge: float, t_end: float
     while t < t_end:
         dt = min(max_step, t_end - t, bonds.max_step(1.5 * dt, max_change))
         snap_n = bonds.N.x.array.copy()
+        snap_a = bonds.anchor.x.array.copy()
         snap = shell.snapshot()
         bonds.advance(dt)
+        bonds.form_under_membrane(snap_n)
         try:
             res = shell.solve(context=f"peel t = {t + dt:.4g} s", max_it=40)
         except SolverError as err:
             bonds.N.x.array[:] = snap_n
+            bonds.anchor.x.array[:] = snap_a
             shell.restore(snap)
             dt *= 0.25
             if dt < 1e-7:
-                # no equilibrium found even for a tiny step: a limit point (the ring comes
-                # off) or a solver failure; not told apart, so reported and not called a
-                # detachment. What was computed so far is kept.
-                h.stopped = (f"Newton failed at t = {t:.6g} s with steps down to {dt:.1e} s "
-                             f"(loss of equilibrium or solver failure): {err}")
+                # no equilibrium found even for a tiny step: told apart by the tangent
+                # stiffness of the last equilibrium against the initial one (a limit point
+                # when its smallest eigenvalue has nearly vanished). Not a detachment
+                # either way; what was computed so far is kept.
+                h.stiffness_ratio = softest_eigenvalue(shell) / lam0
+                kind = ("a limit point of the quasi-static branch: the smallest eigenvalue "
+                        f"of the tangent stiffness is {h.stiffness_ratio:.1e} of its initial "
+                        "value" if h.stiffness_ratio < 0.05 else
+                        f"a solver failure: the tangent stiffness is regular "
+                        f"({h.stiffness_ratio:.2g} of its initial smallest eigenvalue)")
+                h.stopped = (f"Newton failed at t = {t:.6g} s with steps down to {dt:.1e} s, "
+                             f"{kind}: {err}")
                 break
             continue
         t += dt
         h.steps += 1
         h.newton.append(res.iterations)
+        h.residual.append(res.history[-1])
         s, N = record()
         Ne = edge_value(s, N)
         if h.first_rupture is None and Ne <= bonds.N_c < N_edge_prev:
@@ -146,15 +223,51 @@ def simulate(comm, p, zone_length: float, pull: float, edge: float, t_end: float
         if progress is not None:
             progress(t, dt, h.edge[-1])
         e = h.edge[-1]
-        if e is None or e >= 0.0:  # the two fronts meet at the centre: detached
+        if e is None or e >= 0.0:  # the two fronts meet at the centre: the last bonds go
             prev = h.edge[-2] if len(h.edge) > 1 else None
             if e is not None and prev is not None and prev < 0.0:
-                h.detachment = t - dt + dt * (0.0 - prev) / (e - prev)
+                h.fronts_meet = t - dt + dt * (0.0 - prev) / (e - prev)
             else:
-                h.detachment = t
+                h.fronts_meet = t
             break
+    if h.fronts_meet is not None:
+        # detachment: the onset of the final runaway (the bonds left reach detach_stretch
+        # L_b, where K− is e^{(K_s − K_ts) L_b²/2k_BT} K−0); the meeting if it never did
+        h.detachment = h.runaway_time(detach_stretch)
+        if h.detachment is None:
+            h.detachment = h.fronts_meet
     shell.destroy()
     return h
+
+
+def softest_eigenvalue(shell, iterations: int = 30) -> float:
+    """|λ_min| of the shell's tangent stiffness at its current state (inverse iteration).
+
+    The Jacobian is assembled and factorised at the current unknowns (one Newton step,
+    undone); a value near zero marks a limit point of the quasi-static branch.
+    """
+    snap = shell.snapshot()
+    try:  # one Newton step assembles and factorises J at the current state
+        shell.solve(context="tangent stiffness", rtol=0.0, atol=0.0, max_it=1)
+    except SolverError:
+        pass
+    shell.restore(snap)
+    A = shell.ksp.getOperators()[0]
+    x, y = A.createVecs()
+    x.getArray()[:] = np.random.default_rng(shell.comm.rank).random(x.getLocalSize()) - 0.5
+    x.normalize()
+    lam = math.inf
+    for _ in range(iterations):
+        shell.ksp.solve(x, y)
+        nrm = y.norm()
+        if not nrm > 0.0:
+            break
+        lam = 1.0 / nrm
+        y.copy(x)
+        x.scale(1.0 / nrm)
+    x.destroy()
+    y.destroy()
+    return lam
 
 
 def validate(scene: Scene) -> dict:
@@ -166,9 +279,8 @@ def validate(scene: Scene) -> dict:
         raise SceneError(describe_error(e, scene.source)) from None
 
 
-def run(scene: Scene, out: Path, comm) -> dict:
-    """Run a peel scene and write N_b(S, t), Y(X, t), P_c(t), V_p(t) and the summary."""
-    t0 = time.perf_counter()
+def resolve(scene: Scene) -> tuple:
+    """(tables, parameters, L_c, pull, edge, t_end, max_step) of a scene, CGS (SceneError)."""
     try:
         tables = PeelTables.model_validate({**scene.shape, **scene.load, **scene.mesh,
                                             **scene.time, **scene.solver})
@@ -185,16 +297,31 @@ def run(scene: Scene, out: Path, comm) -> dict:
         max_step = quantity("time.max_step", tables.max_step, "s", 1e-8, 1e3)
     except ParameterError as e:
         raise SceneError(str(e)) from None
+    if not tables.detach_stretch > 0.0:
+        raise SceneError(f"time.detach_stretch = {tables.detach_stretch:g} must be > 0")
+    if not tables.repulsion_stiffness > 0.0:
+        raise SceneError(f"load.repulsion_stiffness = {tables.repulsion_stiffness:g} must be "
+                         "> 0")
+    return tables, p, lc, pull, edge, t_end, max_step
+
+
+def run(scene: Scene, out: Path, comm) -> dict:
+    """Run a peel scene and write N_b(S, t), Y(X, t), P_c(t), V_p(t) and the summary."""
+    t0 = time.perf_counter()
+    tables, p, lc, pull, edge, t_end, max_step = resolve(scene)
     if comm.rank == 0:
         print(f"leuko: peel scene '{scene.name}': contact {lc * 1e4:g} um, pull {pull:g} "
               f"dyn/cm, zone element {edge * 1e7:g} nm, to {t_end:g} s", flush=True)
-    h = simulate(comm, p, lc, pull, edge, t_end, tables.max_change, max_step, tables.rate_law)
+    h = simulate(comm, p, lc, pull, edge, t_end, tables.max_change, max_step, tables.rate_law,
+                 detach_stretch=tables.detach_stretch,
+                 repulsion_stiffness=tables.repulsion_stiffness)
     R_um = p.cell_radius * 1e4
     vls = h.level_set_speed()
     summary = {
         "scene": scene.name, "kind": "peel",
         "first_rupture_time_s": h.first_rupture, "detachment_time_s": h.detachment,
-        "stopped": h.stopped,
+        "fronts_meet_time_s": h.fronts_meet, "detach_stretch": h.detach_stretch,
+        "stopped": h.stopped, "stiffness_ratio_at_stop": h.stiffness_ratio,
         "steps": h.steps, "initial_bond_density_cm2": KineticsData.from_parameters(p).initial,
         "contact_length_um": lc * 1e4, "pull_dyn_cm": pull,
         "wall_time_s": time.perf_counter() - t0, "parameters": p.values,
@@ -206,6 +333,8 @@ def run(scene: Scene, out: Path, comm) -> dict:
                                                      for v in h.speed_eq11],
                                  "speed_level_set_um_s": vls * R_um,
                                  "bonds_per_width": h.bonds_total,
+                                 "bonded_length_um": np.array(h.bonded_length) * R_um,
+                                 "max_stretch_per_L_b": h.max_stretch,
                                  "max_bond_force_dyn": np.array(h.max_bond_force)
                                  * p.bending_stiffness / p.cell_radius}, comm,
               header="trailing edge P_c (reference arc length from the ring's bottom) and "
