@@ -13,21 +13,29 @@ fronts meet or ``time.end``.
 Detachment. The bonds are linear springs, so an equilibrium exists while any bond is left;
 but as the bonded zone shrinks the stretch of the bonds left grows, K− ∝ exp((K_s − K_ts)
 ξ²/2k_BT) with it, and the end is a finite-time runaway. The detachment time is the onset
-of that runaway: the first time the largest stretch of a bond still above N_bc reaches
-``time.detach_stretch`` × L_b (default 1: there K− = e^{(K_s−K_ts)L_b²/2k_BT} K−0 ≈ 1e5 K−0
-for Table 1, and the bonds left go within milliseconds), counted only if the fronts then
-meet (the ring comes off). The time hardly depends on the threshold (``benchmarks/peel.py``
-tabulates 1, 2 and 4 L_b, the bonded length falling below 0.1 µm and the fronts meeting).
-It is not the first rupture at the zone end (``first_rupture``, the paper's t_p).
+of that runaway: the time the largest stretch of a bond still above N_bc rises through
+``time.detach_stretch`` × L_b for the last time (default 1: there K− = e^{(K_s−K_ts)L_b²/
+2k_BT} K−0 ≈ 1e5 K−0 for Table 1, and the bonds left go within milliseconds), counted only
+if the fronts then meet (the ring comes off); edge bonds stretched beyond it earlier in the
+peeling and then relieved (at a large pull) do not count. The time hardly depends on the
+threshold (``benchmarks/peel.py`` tabulates 1, 2 and 4 L_b, the bonded length falling below
+0.1 µm and the fronts meeting). It is not the first rupture at the zone end
+(``first_rupture``, the paper's t_p). Before the runaway, the last short patch of bonds can
+hold the ring for seconds: it decays at about K−0 and is renewed by abrupt bursts of
+formation where the membrane comes back to the bond length (within the few nm where K+ is
+not negligible). How many bursts occur depends on the S-mesh, and each adds about 0.8 s, so
+the detachment time is not converged under refinement at 0.25 dyn/cm although the runaway
+that ends it is sharp (see ``benchmarks/README.md``).
 
 The wall. The membrane is kept off the wall by the repulsion of ``parameters.
 repulsion_reach``; its stiffness ``load.repulsion_stiffness`` (units B/R_c³ per reference
-length, default 1e6) is stiff enough that the base pressed onto the wall by the interior
-pressure rests at the reach. With a soft wall (1e4, the adhered-ring default) the base
-sinks below the bond length, the bonds under it are compressed, and compressed
-pin-jointed springs tip sideways: the quasi-static branch ends at a limit point (the
-smallest eigenvalue of the tangent stiffness goes to zero, in a mode where the membrane
-slides along the wall) long before the ring comes off.
+length, default 1e6) is stiff enough that the base pressed onto the wall stays near the
+bond length (1.2 nm above it at the centre at the start, Table 1 at 0.25 dyn/cm). With a
+soft wall (1e4, the adhered-ring default) the base sinks during the peeling to 43 nm, below
+the bond length, the bonds under it are compressed, and compressed pin-jointed springs tip
+sideways: the quasi-static branch ends at a limit point (the smallest eigenvalue of the
+tangent stiffness goes to zero, in a mode where the membrane slides along the wall) long
+before the ring comes off.
 
 If no equilibrium is found even for a tiny step, the run stops there and says so
 (``stopped`` in the summary), telling a limit point (the tangent stiffness nearly singular)
@@ -99,14 +107,23 @@ class PeelHistory:
     steps: int = 0
 
     def runaway_time(self, stretch: float) -> float | None:
-        """First time the largest bond stretch reaches ``stretch`` L_b (linear in time)."""
+        """Start of the final excursion of the largest bond stretch above ``stretch`` L_b.
+
+        The last upward crossing (linear in time), so that edge bonds stretched beyond the
+        threshold earlier in the peeling, and then relieved, do not count; None if the
+        stretch is below the threshold at the end.
+        """
         xs = np.asarray(self.max_stretch, dtype=float)
-        k = np.flatnonzero(xs >= stretch)
-        if not len(k):
-            return None
-        k = int(k[0])
-        if k == 0:
+        if not len(xs) or xs[-1] < stretch:
+            # the last record is taken with the zone gone (no bond above N_bc): use the
+            # record before it
+            xs = xs[:-1]
+            if not len(xs) or xs[-1] < stretch:
+                return None
+        below = np.flatnonzero(xs < stretch)
+        if not len(below):
             return float(self.t[0])
+        k = int(below[-1]) + 1
         a, b = xs[k - 1], xs[k]
         return float(self.t[k - 1] + (self.t[k] - self.t[k - 1]) * (stretch - a) / (b - a))
 
