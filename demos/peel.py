@@ -12,11 +12,11 @@ from dolfinx_leuko.scene import load_scene
 from dolfinx_leuko.scenes import peel
 
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-ap.add_argument("--fast", action="store_true", help="coarse zone elements, 3.5 s")
+ap.add_argument("--fast", action="store_true", help="coarse zone elements, 4.5 s")
 ap.add_argument("--out", default="results/demo-peel")
 args = ap.parse_args()
 scene_file = Path(__file__).resolve().parent.parent / "scenes" / "peel.toml"
-sets = ['mesh.edge="40 nm"', "time.end=3.5", "time.max_change=0.04"] if args.fast else []
+sets = ['mesh.edge="40 nm"', "time.end=4.5", "time.max_change=0.04"] if args.fast else []
 summary = peel.run(load_scene(scene_file, sets), Path(args.out), MPI.COMM_WORLD)
 if MPI.COMM_WORLD.rank == 0:
     tp = summary["first_rupture_time_s"]
