@@ -12,13 +12,16 @@ from dolfinx_leuko.scene import load_scene
 from dolfinx_leuko.scenes import peel
 
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-ap.add_argument("--fast", action="store_true", help="coarse zone elements, 3.5 s")
+ap.add_argument("--fast", action="store_true", help="coarse zone elements, 4.5 s")
 ap.add_argument("--out", default="results/demo-peel")
 args = ap.parse_args()
 scene_file = Path(__file__).resolve().parent.parent / "scenes" / "peel.toml"
-sets = ['mesh.edge="40 nm"', "time.end=3.5", "time.max_change=0.04"] if args.fast else []
+sets = ['mesh.edge="40 nm"', "time.end=4.5", "time.max_change=0.04"] if args.fast else []
 summary = peel.run(load_scene(scene_file, sets), Path(args.out), MPI.COMM_WORLD)
 if MPI.COMM_WORLD.rank == 0:
     tp = summary["first_rupture_time_s"]
     assert tp is not None and tp > 0, "the trailing edge did not rupture"
     print(f"t_p (N_b at the trailing edge reaches N_bc) = {tp:.4f} s")
+    td = summary["detachment_time_s"]
+    print("detachment (onset of the runaway) = "
+          + (f"{td:.4f} s" if td is not None else f"not reached by {summary['steps']} steps"))
