@@ -285,22 +285,24 @@ def build_rows(c: Collection) -> list[Row]:
                    "τ_w; the bonded contact does not (bonds cannot form under it)")
     rows.append(r)
     r = Row("t_p against K_ts (slip bonds)", "smaller K_ts shortens t_p")
-    pairs = [(x.params.get("transition_stiffness"), x.summary["peeling_time_s"]) for x in
-             _unique([x for x in adh if x.is_table1("transition_stiffness")
-                      and abs(_tau(x) - 6) < 1e-9 and x.summary.get("peeling_time_s")],
-                     lambda x: x.params.get("transition_stiffness"))]
+    sel = _unique([x for x in adh if x.is_table1("transition_stiffness")
+                   and abs(_tau(x) - 6) < 1e-9 and x.summary.get("peeling_time_s")],
+                  lambda x: x.params.get("transition_stiffness"))
+    pairs = [(x.params.get("transition_stiffness"), x.summary["peeling_time_s"]) for x in sel]
     if len(pairs) > 1:
         r.ours = ", ".join(f"{v:.3f} s (K_ts {k:g})" for k, v in pairs)
+        r.source = "; ".join(x.source() for x in sel)
         r.verdict = "agrees" if all(b[1] > a[1] for a, b in zip(pairs, pairs[1:])) else \
             "differs"
     rows.append(r)
     r = Row("t_p against the bending stiffness B", "deformable cells hold longer")
-    pairs = [(x.params.get("bending_stiffness"), x.summary["peeling_time_s"]) for x in
-             _unique([x for x in adh if x.is_table1("bending_stiffness")
-                      and abs(_tau(x) - 6) < 1e-9 and x.summary.get("peeling_time_s")],
-                     lambda x: x.params.get("bending_stiffness"))]
+    sel = _unique([x for x in adh if x.is_table1("bending_stiffness")
+                   and abs(_tau(x) - 6) < 1e-9 and x.summary.get("peeling_time_s")],
+                  lambda x: x.params.get("bending_stiffness"))
+    pairs = [(x.params.get("bending_stiffness"), x.summary["peeling_time_s"]) for x in sel]
     if len(pairs) > 1:
         r.ours = ", ".join(f"{v:.3f} s (B {k:.3g})" for k, v in pairs)
+        r.source = "; ".join(x.source() for x in sel)
         r.verdict = ("agrees" if all(b[1] < a[1] for a, b in zip(pairs, pairs[1:])) else
                      "partly" if pairs[0][1] == max(v for _, v in pairs) else "differs")
     rows.append(r)
