@@ -1,6 +1,6 @@
 """Stress suite of the adhesion scene: extreme parameters, meshes and steps.
 
-    ./leuko bench stress [--out DIR] [--only NAME,...]
+    ./leuko bench stress [--out DIR] [--only "NAME;NAME..."]
 
 Each case runs the adhesion scene to t_p (or ``time.end`` = 5 s, at most 1500 steps). The
 outcome is one of: ``t_p`` (peeling time reached), ``no t_p`` (ran to the end, bonds held),
@@ -80,7 +80,7 @@ def main() -> None:
     out = Path(args.out)
     base = {"kind": "adhesion", "time": {"after_peeling": "0 s", "end": "5 s",
                                          "max_steps": 1500}}
-    only = [s for s in args.only.split(",") if s]
+    only = [s.strip() for s in args.only.split(";") if s.strip()]
     rows = []
     for name, change in CASES.items():
         if only and name not in only:

@@ -52,6 +52,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from dolfinx_leuko.bonds import BondState, KineticsData
 from dolfinx_leuko.coupling import conservative_fluid_force, fluid_traction_on_shell, shell_outline
+from dolfinx_leuko.geometry.shapes import ShapeError
 from dolfinx_leuko.interior_coupling import ViscousCoupling
 from dolfinx_leuko.io import adhesion_output as out_io
 from dolfinx_leuko.io.tables import provenance, write_json, write_resolved
@@ -334,9 +335,13 @@ class Adhesion:
 
     def update_exterior(self) -> None:
         """Flow around the current shape; its traction on the shell's fields."""
-        outline, nodes = shell_outline(self.shell, self.hc)
-        self.flow_result = self.flow.solve(outline, context=f"exterior flow, step {self.step}",
-                                           tables=False)
+        try:
+            outline, nodes = shell_outline(self.shell, self.hc)
+            self.flow_result = self.flow.solve(outline, tables=False,
+                                               context=f"exterior flow, step {self.step}")
+        except ShapeError as e:  # the shape cannot be meshed: a named stop, state kept
+            raise SolverError(f"no exterior flow mesh for the shape at t = {self.t:.6g} s: {e}",
+                              context=f"exterior flow, step {self.step}") from None
         fluid_traction_on_shell(self.flow, self.shell, nodes, self.hc, self.stress_ratio)
         conservative_fluid_force(self.flow, self.shell, nodes, self.stress_ratio,
                                  over_fields=True)
