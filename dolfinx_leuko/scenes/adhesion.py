@@ -376,7 +376,7 @@ def wall_contact_length(shell, bond_length: float) -> float:
 
     L_w = ∮ φ(y) |dx| with φ = 1 below the bond length L_b, 0 above 2 L_b and a smooth
     (C¹) step between: the contact one sees, which grows as the flow presses the downstream
-    membrane onto the wall's repulsion, where no bond forms. Being a weighted integral over
+    membrane onto the wall's repulsion (bonded or not yet bonded). Being a weighted integral over
     the shape, it varies smoothly with the shape (and with the parameters, for fitting).
     """
     xs = shell.comm.bcast(shell.shape(), root=0)
