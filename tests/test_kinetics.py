@@ -78,6 +78,24 @@ def test_large_steps_stay_bounded():
                 assert np.all(err <= 2.0 * np.abs(N0 - n_m[fast]) / lam_dt + 1e-12 * NR)
 
 
+@pytest.mark.parametrize("length_scale", [1.0, 4e-4])  # CGS, and the shell's units of R_c
+def test_step_at_vanishing_on_rate(length_scale):
+    """Across the stretches where K+ ~ e^{-700} K+0 (N₊ ~ 1/K+ near the overflow of a
+    double) the step is the decay N0 e^{-K− dt} plus at most the formation K+ N_r N_l dt,
+    and N after a step never increases with the stretch (slip bonds, N0 = N_b0)."""
+    L2 = length_scale**2
+    xi = np.linspace(0.0, 60e-7, 1201)  # 0-60 nm by 0.05 nm, through 37-40 nm
+    kp, km = LAW.on_rate(xi) / L2, LAW.off_rate(xi)
+    Nr, Nl = NR * L2, NL * L2
+    N0 = kin.equilibrium_bond_density(P.on_rate, P.off_rate, NR, NL) * L2
+    for dt in (1e-6, 1e-3, 0.1):
+        N = kin.step_exact(np.full_like(xi, N0), dt, kp, km, Nr, Nl)
+        decay = N0 * np.exp(-km * dt)
+        assert np.all(N >= decay * (1 - 1e-12))
+        assert np.all(N <= decay * (1 + 1e-12) + kp * Nr * Nl * dt)
+        assert np.all(np.diff(N) <= 1e-12 * N0)
+
+
 def test_initial_density_table1():
     """Eq 10 for N_r = N_l = 3e10 cm⁻²: 1.268e10 (the paper rounds to 1.3e10)."""
     nb0 = kin.equilibrium_bond_density(P.on_rate, P.off_rate, NR, NL)

@@ -135,20 +135,30 @@ def _roots(kp, km, Nr, Nl):
 def step_exact(N0, dt, kp, km, Nr, Nl):
     """N after a step dt of eq 7 with frozen rates: the exact Riccati solution.
 
-    Bounded in [0, min(N_r, N_l)] for any dt ≥ 0 (N tends to N₋ monotonically).
+    With N₋ ≤ N₊ the roots of the right-hand side and λ = K+(N₊ − N₋) (= the discriminant
+    √(b² − 4K+²N_rN_l), b = K+(N_r + N_l) + K−),
+
+        N(dt) = N₋ + (N0 − N₋) e^{−λdt} / (1 − K+ (N0 − N₋) (1 − e^{−λdt})/λ),
+
+    the textbook form divided through by N₊ − N₋, so that N₊ (which grows as 1/K+ and
+    overflows for K+ ~ 1e-306) never appears; K+ = 0 gives the pure decay N0 e^{−K− dt}, a
+    double root (λ = 0) the limit (1 − e^{−λdt})/λ → dt. The denominator is ≥ e^{−λdt} for
+    0 ≤ N0 ≤ N₊, so N stays in [0, min(N_r, N_l)] for any dt ≥ 0 (N tends to N₋
+    monotonically).
     """
     N0 = np.asarray(N0, dtype=float)
-    n_m, n_p = _roots(kp, km, Nr, Nl)
-    finite = np.isfinite(n_p)
-    # pure decay where K+ = 0: N0 e^{−K− dt}
-    with np.errstate(over="ignore", invalid="ignore"):
-        lam = np.where(finite, kp * np.where(finite, n_p - n_m, 0.0), 0.0)
-        e = np.exp(-lam * dt)
-        num = (N0 - n_m) * (n_p - n_m) * e
-        den = (n_p - N0) + (N0 - n_m) * e
-        riccati = n_m + num / np.where(den != 0, den, 1.0)
-    decay = N0 * np.exp(-km * dt)
-    out = np.where(finite, riccati, decay)
+    b = kp * (Nr + Nl) + km
+    c = kp * Nr * Nl
+    lam = b * np.sqrt(np.maximum(1.0 - (4.0 * kp * c / np.where(b > 0, b, 1.0))
+                                 / np.where(b > 0, b, 1.0), 0.0))
+    n_m = np.where(b > 0, 2.0 * c / np.where(b + lam > 0, b + lam, 1.0), 0.0)
+    x = lam * dt
+    e = np.exp(-x)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # (1 − e^{−λdt})/λ, → dt as λ → 0
+        phi = np.where(x > 1e-8, -np.expm1(-x) / np.where(lam > 0, lam, 1.0),
+                       dt * (1.0 - 0.5 * x))
+    out = n_m + (N0 - n_m) * e / (1.0 - kp * (N0 - n_m) * phi)
     return np.clip(out, 0.0, np.minimum(Nr, Nl))
 
 
