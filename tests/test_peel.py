@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 
 from dolfinx_leuko.params import make_parameters
-from dolfinx_leuko.scenes.peel import simulate
+from dolfinx_leuko.problems.adhered_ring import AdhesionSetup, solve_adhered_ring
+from dolfinx_leuko.problems.shell import ShellMaterial
+from dolfinx_leuko.scenes.peel import simulate, softest_eigenvalue
 
 P = make_parameters()
 
@@ -57,15 +59,27 @@ def test_detachment_is_the_runaway():
     t = np.array(h.t)
     bonded = np.array(h.bonded_length)
     assert bonded[t < h.detachment].min() > 0.01  # ~40 nm of bonds are left at the onset
+    # the pull keeps the membrane out of the formation range: the bond total only falls
+    # (stretched bonds, K+ ~ e^{-700} K+0, must not re-form: see test_kinetics)
+    assert np.all(np.diff(h.bonds_total) <= 0.0)
 
 
-def test_soft_wall_limit_point():
-    # with a soft wall the base sinks below L_b, the compressed bonds tip over sideways and
-    # the quasi-static branch ends at a limit point, reported as such, not as a detachment
-    h = simulate(MPI.COMM_WORLD, P, 2e-4, 0.128, 4e-6, 3.0, max_change=0.04,
-                 repulsion_stiffness=1e4)
-    assert h.detachment is None and h.fronts_meet is None
-    assert "limit point" in h.stopped and h.stiffness_ratio < 0.05
+def test_softest_eigenvalue():
+    # the limit-point indicator of a stop: inverse iteration on the shell's tangent stiffness
+    # gives its eigenvalue of smallest modulus (checked against a dense eigensolve)
+    setup = AdhesionSetup.from_parameters(P, 2e-4, fine=4e-6 / P.cell_radius, fine_zone=True,
+                                          body_load=(0.0, 0.05), repulsion_stiffness=1e6)
+    shell = solve_adhered_ring(MPI.COMM_SELF, ShellMaterial.from_parameters(P),
+                               P.reference_area / P.cell_radius**2, setup)
+    lam = softest_eigenvalue(shell)
+    A = shell.ksp.getOperators()[0]
+    dense = A.convert("dense").getDenseArray()
+    shell.destroy()
+    ev = np.sort(np.abs(np.linalg.eigvals(dense)))
+    # the two softest modes (symmetric and antisymmetric) are 0.1 % apart, the next 13 %
+    # above: inverse iteration lands on the pair, slowly between its two members
+    assert ev[2] > 1.1 * ev[0]
+    assert lam == pytest.approx(ev[0], rel=0.01)
 
 
 @pytest.mark.parallel

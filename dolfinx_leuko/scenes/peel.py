@@ -20,22 +20,19 @@ if the fronts then meet (the ring comes off); edge bonds stretched beyond it ear
 peeling and then relieved (at a large pull) do not count. The time hardly depends on the
 threshold (``benchmarks/peel.py`` tabulates 1, 2 and 4 L_b, the bonded length falling below
 0.1 µm and the fronts meeting). It is not the first rupture at the zone end
-(``first_rupture``, the paper's t_p). Before the runaway, the last short patch of bonds can
-hold the ring for seconds: it decays at about K−0 and is renewed by abrupt bursts of
-formation where the membrane comes back to the bond length (within the few nm where K+ is
-not negligible). How many bursts occur depends on the S-mesh, and each adds about 0.8 s, so
-the detachment time is not converged under refinement at 0.25 dyn/cm although the runaway
-that ends it is sharp (see ``benchmarks/README.md``).
+(``first_rupture``, the paper's t_p). The peeling fronts slow down as the bonded patch
+shrinks (at 0.25 dyn/cm they nearly stall at about 0.4 µm from 1.2 s on) and the last patch
+decays at about K−0 until the runaway; the pull keeps the membrane off the formation range, so
+the bond total only falls. Under refinement of the S-mesh and the step together the
+detachment time converges at second order (``benchmarks/peel.py``, ``benchmarks/README.md``).
 
 The wall. The membrane is kept off the wall by the repulsion of ``parameters.
 repulsion_reach``; its stiffness ``load.repulsion_stiffness`` (units B/R_c³ per reference
 length, default 1e6) is stiff enough that the base pressed onto the wall stays near the
-bond length (1.2 nm above it at the centre at the start, Table 1 at 0.25 dyn/cm). With a
-soft wall (1e4, the adhered-ring default) the base sinks during the peeling to 43 nm, below
-the bond length, the bonds under it are compressed, and compressed pin-jointed springs tip
-sideways: the quasi-static branch ends at a limit point (the smallest eigenvalue of the
-tangent stiffness goes to zero, in a mode where the membrane slides along the wall) long
-before the ring comes off.
+bond length (1.2 nm above it at the centre at the start, Table 1 at 0.25 dyn/cm). On a
+soft wall (1e4, the adhered-ring default) the pressed base sinks further and bonds re-form
+under it during the peeling (at 0.128 dyn/cm, 40 nm elements: the bond total rises again
+between 4 and 5 s, and the ring comes off at 7.49 s).
 
 If no equilibrium is found even for a tiny step, the run stops there and says so
 (``stopped`` in the summary), telling a limit point (the tangent stiffness nearly singular)
