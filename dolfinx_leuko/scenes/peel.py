@@ -190,8 +190,12 @@ def simulate(comm, p, zone_length: float, pull: float, edge: float, t_end: float
     s0, N0 = record(with_speed=False)
     edge_value = lambda s, N: float(np.interp(zone[0], s, N))  # noqa: E731
     N_edge_prev = edge_value(s0, N0)
-    profile_times = set(np.linspace(0, t_end, keep_profiles).round(6))
+    # profiles at t = 0 and each time the bonded length falls through k/keep_profiles of
+    # its initial value (the peeling, whatever its duration), and the last bonded state
+    levels = list(h.bonded_length[0] * np.arange(keep_profiles - 1, 0, -1) / keep_profiles)
     h.profiles.append((0.0, s0, N0, shell.shape()))
+    prev = (0.0, s0, N0)
+    calm = (0.0, s0, N0, shell.snapshot())
     while t < t_end:
         dt = min(max_step, t_end - t, bonds.max_step(1.5 * dt, max_change))
         snap_n = bonds.N.x.array.copy()
@@ -232,18 +236,30 @@ def simulate(comm, p, zone_length: float, pull: float, edge: float, t_end: float
             a, b = math.log(N_edge_prev), math.log(max(Ne, 1e-300))
             h.first_rupture = t - dt + dt * (math.log(bonds.N_c) - a) / (b - a)
         N_edge_prev = Ne
-        if any(abs(t - pt) < 0.5 * dt for pt in profile_times) or h.edge[-1] is None:
+        if levels and h.bonded_length[-1] < levels[0]:
+            while levels and h.bonded_length[-1] < levels[0]:
+                levels.pop(0)
             h.profiles.append((t, s, N, shell.shape()))
         if progress is not None:
             progress(t, dt, h.edge[-1])
         e = h.edge[-1]
         if e is None or e >= 0.0:  # the two fronts meet at the centre: the last bonds go
-            prev = h.edge[-2] if len(h.edge) > 1 else None
-            if e is not None and prev is not None and prev < 0.0:
-                h.fronts_meet = t - dt + dt * (0.0 - prev) / (e - prev)
+            e_prev = h.edge[-2] if len(h.edge) > 1 else None
+            if e is not None and e_prev is not None and e_prev < 0.0:
+                h.fronts_meet = t - dt + dt * (0.0 - e_prev) / (e - e_prev)
             else:
                 h.fronts_meet = t
+            # the last profile: the last state before the runaway, not the ring pulled away
+            t_last, s, N, state = calm
+            shell.restore(state)
+            if h.profiles[-1][0] < t_last:
+                h.profiles.append((t_last, s, N, shell.shape()))
             break
+        prev = (t, s, N)
+        if h.max_stretch[-1] < detach_stretch:
+            calm = (t, s, N, shell.snapshot())
+    if h.fronts_meet is None and h.profiles[-1][0] < prev[0]:  # the end, or a stop
+        h.profiles.append((*prev, shell.shape()))
     if h.fronts_meet is not None:
         # detachment: the onset of the final runaway (the bonds left reach detach_stretch
         # L_b, where K− is e^{(K_s − K_ts) L_b²/2k_BT} K−0); the meeting if it never did
@@ -373,35 +389,52 @@ def run(scene: Scene, out: Path, comm) -> dict:
 
 
 def _plot(out: Path, h: PeelHistory, p) -> None:
+    """peel.png: N_b(S), the ring, the membrane near the wall and P_c(t), at the profiles."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     R_um = p.cell_radius * 1e4
+    L_b_nm = p.bond_length * 1e7
     nb0 = KineticsData.from_parameters(p).initial
     nbc = p.critical_density_ratio * nb0
-    fig, ax = plt.subplots(1, 3, figsize=(14, 4))
+    fig, ax = plt.subplots(2, 2, figsize=(12, 8))
+    ax = ax.ravel()
     half = 0.0
-    for tk, s, N, xs in h.profiles:
+    colours = plt.cm.viridis(np.linspace(0.0, 0.9, max(len(h.profiles), 1)))
+    for (tk, s, N, xs), c in zip(h.profiles, colours):
         bonded = s[N / p.cell_radius**2 > nbc]
         half = max(half, float(np.abs(bonded).max()) if len(bonded) else 0.0)
-        ax[0].semilogy(s * R_um, np.maximum(N / p.cell_radius**2, 0.1 * nbc), label=f"{tk:.3g} s")
-        xs = np.vstack([xs, xs[:1]])
-        ax[1].plot(xs[:, 1] * R_um, xs[:, 2] * R_um, lw=0.8)
+        ax[0].semilogy(s * R_um, np.maximum(N / p.cell_radius**2, 0.1 * nbc), color=c,
+                       label=f"{tk:.3g} s")
+        ring = np.vstack([xs, xs[:1]])
+        ax[1].plot(ring[:, 1] * R_um, ring[:, 2] * R_um, color=c, lw=0.8)
+        low = xs[:, 2] * R_um < 0.3  # the membrane within 300 nm of the wall
+        order = np.argsort(xs[low, 1])
+        ax[2].plot(xs[low, 1][order] * R_um, xs[low, 2][order] * R_um * 1e3, ".-", color=c,
+                   ms=2, lw=0.8)
     ax[0].axhline(nbc, color="0.5", ls=":", lw=0.8)
     ax[0].set_xlim(-1.2 * half * R_um, 1.2 * half * R_um)
     ax[0].set_ylim(0.1 * nbc, 3 * nb0)
-    ax[0].set_xlabel("S (µm)")
-    ax[0].set_ylabel("N_b (cm⁻²)")
+    ax[0].set(xlabel="S (µm)", ylabel="N_b (cm⁻²)", title="bond density (N_bc dotted)")
     ax[0].legend(fontsize=7)
     ax[1].set_aspect("equal")
-    ax[1].set_xlabel("x (µm)")
-    ax[1].set_ylabel("y (µm)")
-    e = [np.nan if v is None else v * R_um for v in h.edge]
-    ax[2].plot(h.t, e)
-    ax[2].set_xlabel("t (s)")
-    ax[2].set_ylabel("P_c (µm)")
+    ax[1].set(xlabel="x (µm)", ylabel="y (µm)", title="the ring")
+    ax[2].axhline(L_b_nm, color="0.5", ls=":", lw=0.8)
+    ax[2].set_xlim(-1.3 * half * R_um, 1.3 * half * R_um)
+    ax[2].set_ylim(0.0, 300.0)
+    ax[2].set(xlabel="x (µm)", ylabel="height above the wall (nm)",
+              title="membrane near the wall (L_b dotted)")
+    e = np.array([np.nan if v is None else v * R_um for v in h.edge])
+    ax[3].plot(h.t, e, label="P_c")
+    ax[3].plot(h.t, -e, color="C0", ls="--", lw=0.8, label="−P_c (the other front)")
+    for tm, name, ls in ((h.first_rupture, "first rupture", ":"),
+                         (h.detachment, "detachment", "-.")):
+        if tm is not None:
+            ax[3].axvline(tm, color="0.4", ls=ls, lw=0.8, label=f"{name} {tm:.4g} s")
+    ax[3].set(xlabel="t (s)", ylabel="P_c (µm)", title="trailing edge")
+    ax[3].legend(fontsize=7)
     for a in ax:
         a.grid(alpha=0.3)
     fig.tight_layout()
