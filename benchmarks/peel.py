@@ -27,7 +27,7 @@ from dolfinx_leuko.scene import load_scene
 from dolfinx_leuko.scenes import peel
 
 SCENE = Path(__file__).resolve().parent.parent / "scenes" / "peel.toml"
-LEVELS = {40: 0.04, 20: 0.02, 10: 0.01}  # zone element (nm): time.max_change
+LEVELS = {40: 0.04, 20: 0.02, 10: 0.01, 5: 0.005}  # zone element (nm): time.max_change
 TOL = 0.01
 
 
@@ -55,7 +55,7 @@ def rel(a, b):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--levels", default="40,20,10", help="zone elements (nm) of 40, 20, 10")
+    ap.add_argument("--levels", default="40,20,10", help="zone elements (nm), of 40, 20, 10, 5")
     ap.add_argument("--out", default="results/bench-peel")
     ap.add_argument("--set", action="append", default=[])
     args = ap.parse_args()
