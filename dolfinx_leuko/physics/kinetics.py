@@ -120,15 +120,26 @@ def rate(N, kp, km, Nr, Nl):
     return kp * (Nl - N) * (Nr - N) - km * N
 
 
-def _roots(kp, km, Nr, Nl):
-    """N₋ ≤ N₊, the roots of K+ (N_l − N)(N_r − N) − K− N (cancellation-free)."""
+def _minus_root(kp, km, Nr, Nl):
+    """(N₋, λ): the smaller root of K+ (N_l − N)(N_r − N) − K− N and λ = K+(N₊ − N₋).
+
+    λ is the discriminant √(b² − 4K+²N_rN_l), b = K+(N_r + N_l) + K−, written so that a huge
+    off-rate does not overflow b²; N₋ = 2K+N_rN_l/(b + λ) has no cancellation. Neither
+    involves N₊, which grows as 1/K+ and overflows for K+ ~ 1e-306.
+    """
     b = kp * (Nr + Nl) + km
     c = kp * Nr * Nl
-    # disc = sqrt(b² − 4 K+ c), written so that a huge off-rate does not overflow b²
-    disc = b * np.sqrt(np.maximum(1.0 - (4.0 * kp * c / b) / b, 0.0))
-    n_minus = 2.0 * c / (b + disc)
-    with np.errstate(over="ignore"):  # N₊ = ∞ for a vanishing on-rate: the right limit
-        n_plus = np.where(kp > 0, (b + disc) / (2.0 * np.where(kp > 0, kp, 1.0)), np.inf)
+    safe = np.where(b > 0, b, 1.0)
+    lam = b * np.sqrt(np.maximum(1.0 - (4.0 * kp * c / safe) / safe, 0.0))
+    n_minus = np.where(b > 0, 2.0 * c / np.where(b + lam > 0, b + lam, 1.0), 0.0)
+    return n_minus, lam
+
+
+def _roots(kp, km, Nr, Nl):
+    """N₋ ≤ N₊, the roots of K+ (N_l − N)(N_r − N) − K− N (N₊ = ∞ for K+ = 0)."""
+    n_minus, lam = _minus_root(kp, km, Nr, Nl)
+    with np.errstate(over="ignore", divide="ignore"):  # N₊ − N₋ = λ/K+
+        n_plus = np.where(kp > 0, n_minus + lam / np.where(kp > 0, kp, 1.0), np.inf)
     return n_minus, n_plus
 
 
@@ -147,11 +158,7 @@ def step_exact(N0, dt, kp, km, Nr, Nl):
     monotonically).
     """
     N0 = np.asarray(N0, dtype=float)
-    b = kp * (Nr + Nl) + km
-    c = kp * Nr * Nl
-    lam = b * np.sqrt(np.maximum(1.0 - (4.0 * kp * c / np.where(b > 0, b, 1.0))
-                                 / np.where(b > 0, b, 1.0), 0.0))
-    n_m = np.where(b > 0, 2.0 * c / np.where(b + lam > 0, b + lam, 1.0), 0.0)
+    n_m, lam = _minus_root(kp, km, Nr, Nl)
     x = lam * dt
     e = np.exp(-x)
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -195,12 +195,12 @@ def simulate(comm, p, zone_length: float, pull: float, edge: float, t_end: float
     levels = list(h.bonded_length[0] * np.arange(keep_profiles - 1, 0, -1) / keep_profiles)
     h.profiles.append((0.0, s0, N0, shell.shape()))
     prev = (0.0, s0, N0)
-    calm = (0.0, s0, N0, shell.snapshot())
+    snap = shell.snapshot()  # the last accepted state: to retry a step from, and the profile
+    calm = (0.0, s0, N0, snap)  # the last accepted state before the runaway
     while t < t_end:
         dt = min(max_step, t_end - t, bonds.max_step(1.5 * dt, max_change))
         snap_n = bonds.N.x.array.copy()
         snap_a = bonds.anchor.x.array.copy()
-        snap = shell.snapshot()
         bonds.advance(dt)
         bonds.form_under_membrane(snap_n)
         try:
@@ -256,8 +256,9 @@ def simulate(comm, p, zone_length: float, pull: float, edge: float, t_end: float
                 h.profiles.append((t_last, s, N, shell.shape()))
             break
         prev = (t, s, N)
+        snap = shell.snapshot()
         if h.max_stretch[-1] < detach_stretch:
-            calm = (t, s, N, shell.snapshot())
+            calm = (t, s, N, snap)
     if h.fronts_meet is None and h.profiles[-1][0] < prev[0]:  # the end, or a stop
         h.profiles.append((*prev, shell.shape()))
     if h.fronts_meet is not None:
