@@ -192,14 +192,11 @@ class BondState:
         if len(s) < 2:
             return 0.0
         g = np.log(np.maximum(N, 1e-300)) - np.log(self.N_c)  # ≥ 0 where bonded
-        total = 0.0
-        for k in range(len(s) - 1):
-            a, b, ds = g[k], g[k + 1], s[k + 1] - s[k]
-            if a >= 0 and b >= 0:
-                total += ds
-            elif a >= 0 or b >= 0:
-                total += ds * max(a, b) / abs(b - a)
-        return float(total)
+        a, b, ds = g[:-1], g[1:], np.diff(s)
+        both = (a >= 0) & (b >= 0)
+        one = (a >= 0) != (b >= 0)  # the front lies in this interval: the bonded part of it
+        part = ds[one] * np.maximum(a, b)[one] / np.abs(b - a)[one]
+        return float(ds[both].sum() + part.sum())
 
     def edge_speed_eq11(self, zone, dNdt_profile) -> float | None:
         """V_p (Lagrangian, σ per s) from eq 11 at P_c: −(∂N/∂t)/(∂N/∂σ).
