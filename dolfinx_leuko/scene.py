@@ -28,7 +28,8 @@ class Scene(BaseModel):
     """The structure of a scene file; the tables beyond ``parameters`` belong to the kind.
 
     ``[parameters]`` (DESIGN.md §3), ``[shape]`` (the cell's shape), ``[mesh]`` (resolution:
-    ``level`` ...), ``[load]`` (prescribed loads), ``[solver]``, ``[time]``, ``[output]``.
+    ``level`` ...), ``[load]`` (prescribed loads), ``[solver]``, ``[time]``, ``[output]``,
+    ``[model]`` (the modelling closures: the paper's or this code's, see docs/model.md).
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -43,6 +44,7 @@ class Scene(BaseModel):
     solver: dict[str, Any] = Field(default_factory=dict)
     time: dict[str, Any] = Field(default_factory=dict)
     output: dict[str, Any] = Field(default_factory=dict)
+    model: dict[str, Any] = Field(default_factory=dict)
     source: str = ""
 
     def physical(self) -> Parameters:
