@@ -71,6 +71,7 @@ class BondState:
         self.X = V.tabulate_dof_coordinates()[:, :2]
         self._u = fem.Function(self._x_space)
         self.N_c = data.critical_ratio * data.initial * self.R**2  # nondimensional
+        self.kinetic_load = None  # a closure.KineticLoad: the stretch the kinetics see
 
     # -- state -------------------------------------------------------------------------
     def positions(self) -> np.ndarray:
@@ -84,8 +85,13 @@ class BondState:
         return np.linalg.norm(d, axis=1) - self.L_b, d
 
     def rates(self, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """K+ (units R_c²/s, zero where out of reach) and K− (1/s) at stretch ξ (R_c)."""
-        xi_cm = xi * self.R
+        """K+ (units R_c²/s, zero where out of reach) and K− (1/s) at stretch ξ (R_c).
+
+        The rates are taken at the stretch of the closure (``kinetic_load``, the true ξ by
+        default); formation is allowed where the true |ξ| is below the reach.
+        """
+        xk = xi if self.kinetic_load is None else self.kinetic_load.stretch(self, xi)
+        xi_cm = xk * self.R
         kp = self.data.law.on_rate(xi_cm) / self.R**2
         kp = np.where(np.abs(xi) < self.reach, kp, 0.0)
         return kp, self.data.law.off_rate(xi_cm)

@@ -122,9 +122,10 @@ def to_cgs(key: str, value: Any) -> float | str:
         ParameterError: naming the parameter, the value and the allowed range.
     """
     if key not in REGISTRY:
-        close = difflib.get_close_matches(key, REGISTRY, n=3)
-        hint = f" (did you mean {', '.join(close)}?)" if close else ""
-        raise ParameterError(f"unknown parameter 'parameters.{key}'{hint}")
+        close = difflib.get_close_matches(key, REGISTRY, n=1)
+        hint = f"; did you mean '{close[0]}'?" if close else ""
+        raise ParameterError(f"unknown parameter 'parameters.{key}' (allowed: "
+                             f"{', '.join(REGISTRY)}){hint}")
     p = REGISTRY[key]
     if p.choices:
         if value not in p.choices:

@@ -8,13 +8,14 @@ kind that runs it (:mod:`dolfinx_leuko.scenes`).
 from __future__ import annotations
 
 import copy
+import difflib
 import tomllib
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, get_args, get_origin
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from dolfinx_leuko.params import ParameterError, Parameters, make_parameters
+from dolfinx_leuko.params import ParameterError, Parameters, make_parameters, to_cgs
 
 KINDS = ("drag", "equilibrium", "adhesion", "peel")
 DEFAULT_SCENE = Path(__file__).parent / "scenes" / "default.toml"
@@ -78,13 +79,143 @@ def to_toml(data: dict[str, Any]) -> str:
     return "\n".join(out) + "\n"
 
 
+# What load_scene_data learnt about each scene source (the file, or a name such as "fit"):
+# its kind, which table holds which key, and which dotted keys came from ``--set`` (with the
+# text the user typed). describe_error reads it, so that the errors of the kinds' tables
+# (validated later, in dolfinx_leuko/scenes/) name the table and where the value came from.
+_ORIGINS: dict[str, dict[str, Any]] = {}
+
+
+def _register(data: dict[str, Any], source: str, sets: dict[str, str] | None) -> dict:
+    rec = {"kind": data.get("kind"),
+           "tables": {k: dict(v) for k, v in data.items() if isinstance(v, dict)},
+           "sets": dict(sets or {})}
+    _ORIGINS[source] = rec
+    return rec
+
+
+def _where(rec: dict, dotted: str, source: str) -> str:
+    """``--set ITEM`` if the user gave ``dotted`` (or its table) on the command line, else
+    the file."""
+    sets = rec.get("sets", {})
+    parts = dotted.split(".")
+    for n in range(len(parts), 0, -1):
+        item = sets.get(".".join(parts[:n]))
+        if item is not None:
+            return f"--set {item}"
+    inside = [v for k, v in sets.items() if k.startswith(dotted + ".")]
+    return f"--set {inside[0]}" if inside else source
+
+
+def _model_named(title: str):
+    """The pydantic model class called ``title`` (for its list of allowed keys), or None."""
+    todo, found = list(BaseModel.__subclasses__()), None
+    while todo:
+        cls = todo.pop()
+        if cls.__name__ == title and (found is None or cls.__module__.startswith("dolfinx_leuko")):
+            found = cls
+        todo += cls.__subclasses__()
+    return found
+
+
+def _hint(word: str, choices, fmt: str = "'{}'") -> str:
+    close = difflib.get_close_matches(str(word), [str(c) for c in choices], n=1, cutoff=0.6)
+    return f"; did you mean {fmt.format(close[0])}?" if close else ""
+
+
+def _choices(model, field: str) -> tuple:
+    """The values a Literal field allows (empty if the field is not a Literal)."""
+    info = getattr(model, "model_fields", {}).get(field)
+    if info is None:
+        return ()
+    ann = info.annotation
+    return get_args(ann) if get_origin(ann) is Literal else ()
+
+
+def _scene_tables() -> list[str]:
+    return [k for k, f in Scene.model_fields.items() if get_origin(f.annotation) is dict]
+
+
+def _scene_scalars() -> list[str]:
+    return [k for k in Scene.model_fields if k not in _scene_tables() and k != "source"]
+
+
 def describe_error(e: Exception, source: str = "") -> str:
-    """One line for a validation error (pydantic's are several lines)."""
-    if isinstance(e, ValidationError):
-        msg = "; ".join(f"{'.'.join(map(str, err['loc']))}: {err['msg']}" for err in e.errors())
-    else:
+    """One line for a validation error (pydantic's are several lines).
+
+    For a pydantic error of a scene or of a kind's tables: each key once, named with its
+    table (``mesh.level``), its value and what is allowed; an unknown key or table with the
+    allowed ones and the closest match; prefixed by the file, or by ``--set ITEM`` when the
+    user gave the value on the command line.
+    """
+    if not isinstance(e, ValidationError):
         msg = str(e)
-    return f"{source}: {msg}" if source else msg
+        return f"{source}: {msg}" if source else msg
+    rec = _ORIGINS.get(source, {})
+    model = _model_named(e.title)
+    is_scene = model is Scene
+    groups: dict[tuple, list[dict]] = {}
+    for err in e.errors():
+        loc = tuple(str(x) for x in err["loc"])
+        # the key itself; union members add their type to the location (level.int, ...)
+        n = 2 if is_scene and len(loc) > 1 and loc[0] in _scene_tables() else 1
+        groups.setdefault(loc[:n], []).append(err)
+    by_where: dict[str, list[str]] = {}
+    for loc, errs in groups.items():
+        where, text = _describe_one(loc, errs, rec, model, is_scene, source)
+        by_where.setdefault(where, []).append(text)
+    return "; ".join(f"{w}: {'; '.join(t)}" if w else "; ".join(t)
+                     for w, t in by_where.items())
+
+
+def _describe_one(loc: tuple, errs: list[dict], rec: dict, model, is_scene: bool,
+                  source: str) -> tuple[str, str]:
+    """(where the value came from, what is wrong with it) for one key."""
+    err = errs[0]
+    key = loc[-1] if loc else ""
+    if is_scene:
+        dotted = ".".join(loc)
+        table = loc[0] if len(loc) > 1 else None
+    else:
+        # a kind's tables are validated merged: find the table the key was written in
+        holders = [t for t, keys in rec.get("tables", {}).items() if key in keys]
+        table = holders[0] if holders else None
+        dotted = f"{table}.{key}" if table else key
+    where = _where(rec, dotted, source) if (rec or source) else ""
+    kind = rec.get("kind")
+    if err["type"] == "extra_forbidden":
+        if is_scene and table is None:
+            tables = _scene_tables()
+            if isinstance(err.get("input"), dict):
+                return where, (f"unknown table [{key}] (allowed: "
+                        f"{', '.join(f'[{t}]' for t in tables)})"
+                        + _hint(key, tables, "[{}]"))
+            return where, (f"unknown key '{key}' (allowed at the top of a scene: "
+                    f"{', '.join(_scene_scalars())}; and the tables "
+                    f"{', '.join(f'[{t}]' for t in tables)})"
+                    + _hint(key, _scene_scalars() + tables))
+        allowed = list(getattr(model, "model_fields", {})) if model is not None else []
+        if is_scene:
+            allowed = []  # the tables' keys are checked by the kind
+        scope = f"[{table}]" if table else "this scene"
+        of = (f"{'an' if kind[:1] in 'aeiou' else 'a'} {kind} scene"
+              if isinstance(kind, str) and kind else "this scene")
+        listed = f" (allowed in the tables of {of}: {', '.join(allowed)})" if allowed else ""
+        return where, f"unknown key '{key}' in {scope}{listed}" + _hint(key, allowed)
+    text = " or ".join(dict.fromkeys(_lower(x["msg"]) for x in errs))
+    value = err.get("input")
+    choices = _choices(model, key) if not is_scene or len(loc) == 1 else ()
+    if err["type"] == "missing":
+        allowed = f" (one of {', '.join(map(repr, choices))})" if choices else ""
+        return where, f"{dotted} is missing{allowed}"
+    hint = _hint(value, choices) if choices and isinstance(value, str) else ""
+    if where.startswith("--set "):
+        return where, f"{text}{hint}"
+    return where, f"{dotted} = {value!r}: {text}{hint}"
+
+
+def _lower(msg: str) -> str:
+    return msg[:1].lower() + msg[1:]
 
 
 def parse_value(text: str) -> Any:
@@ -134,28 +265,39 @@ def load_scene(path: str | Path | None = None, overrides: list[str] | None = Non
     """Read, override and validate a scene; ``None`` means the default scene.
 
     Raises:
-        SceneError: with a message that names the file, the key and the problem.
+        SceneError: with a message that names the file (or the ``--set`` item the value
+            came from), the key and the problem.
     """
     path = Path(path) if path is not None else DEFAULT_SCENE
     data = apply_overrides(read_toml(path, "scene"), overrides or [])
     data.setdefault("name", path.stem)
-    return load_scene_data(data, str(path))
+    sets = {item.split("=", 1)[0].strip(): item for item in overrides or [] if "=" in item}
+    return load_scene_data(data, str(path), sets=sets)
 
 
-def load_scene_data(data: dict[str, Any], source: str) -> Scene:
-    """Validate a scene dictionary (read from ``source``)."""
+def load_scene_data(data: dict[str, Any], source: str,
+                    sets: dict[str, str] | None = None) -> Scene:
+    """Validate a scene dictionary (read from ``source``).
+
+    ``sets``: the dotted keys given with ``--set``, each with the text the user typed; an
+    error in one of them names ``--set ...`` rather than the file.
+    """
     data = dict(data)
     data["source"] = source
-    path = source
+    rec = _register(data, source, sets)
     try:
         scene = Scene.model_validate(data)
     except ValidationError as e:
-        msgs = "; ".join(
-            f"{'.'.join(map(str, err['loc']))}: {err['msg']}" for err in e.errors()
-        )
-        raise SceneError(f"{path}: {msgs}") from None
+        raise SceneError(describe_error(e, source)) from None
+    for key, value in scene.parameters.items():
+        try:
+            to_cgs(key, value)
+        except ParameterError as e:
+            raise SceneError(f"{_where(rec, f'parameters.{key}', source)}: {e}") from None
     try:
         scene.physical()
     except ParameterError as e:
-        raise SceneError(f"{path}: {e}") from None
+        # a cross-check of several parameters: the file and every --set of a parameter
+        given = [f"--set {v}" for k, v in rec["sets"].items() if k.startswith("parameters")]
+        raise SceneError(f"{' with '.join([source, *given])}: {e}") from None
     return scene

@@ -194,6 +194,12 @@ class Writer:
             "peeling_zone_ratio_tp": get(tp, "tension_zone_ratio"),
             "bond_tilt_deg_t0": float(first["bond_tilt_deg"]),
             "bond_tilt_deg_tp": get(tp, "bond_tilt_deg"),
+            # the paper's θ: the balance angle of the δ-zone bond force, atan(F_v/F_s)
+            "bond_force_angle_deg_t0": float(first["bond_force_angle_deg"]),
+            "bond_force_angle_deg_tp": get(tp, "bond_force_angle_deg"),
+            # β = (H_c/W_c)_tp / (H_c/W_c)_t0 (Fig 11)
+            "shape_change_ratio": None if tp is None else
+            float(tp["shape_ratio"]) / float(first["shape_ratio"]),
             "drag_force_t0_dyn": float(first["drag_force_dyn"]),
             "drag_force_tp_dyn": get(tp, "drag_force_dyn"),
             "torque_t0_dyn_cm": float(first["torque_dyn_cm"]),

@@ -29,14 +29,18 @@ Scene tables (all lengths and times may be strings with units):
   spacing where the shell is fine, 160 nm), ``interior_tol`` (the interior operator is rebuilt
   when the membrane has moved by more than this since it was last built, 10 nm; 0: every
   step);
-- ``[time] end`` (default t_p + ``after_peeling``), ``onset_from`` (τ_w0, dyn/cm²; default
+- ``[time] end`` (default t_p + ``after_peeling``), ``limit`` (the run stops there at the
+  latest, t_p or not; default none), ``onset_from`` (τ_w0, dyn/cm²; default
   none: t0 under τ_w), ``after_peeling`` (1 s), ``first_step``
   (1e-3 s), ``min_step`` (the smallest step the bond kinetics may ask for, 1e-6 s; Newton
   failures cut below it), ``max_step`` (0.2 s), ``max_change`` (of N_b0 per step, 0.02),
   ``max_log_change`` (of ln N_b per step where bonds decay, 0.1), ``shape_tol`` (membrane
   motion per step, 20 nm), ``flow_tol`` (20 nm), ``fields_every`` (1 s), ``max_steps``;
 - ``[output] checkpoint_every`` (steps, 10);
-- ``[solver] tol``, ``relax`` (the t0 fixed point), ``rate_law`` (``dembo`` or ``bell``).
+- ``[solver] tol``, ``relax`` (the t0 fixed point), ``rate_law`` (``dembo`` or ``bell``);
+- ``[model]``: the closures (:mod:`dolfinx_leuko.closure`): ``kinetic_load`` (``local``,
+  ``paper_shared``, ``paper_profile``), ``beyond_zone``, ``load_factor``, ``start``
+  (``equilibrium`` or ``circle``).
 """
 
 from __future__ import annotations
@@ -51,12 +55,14 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from dolfinx_leuko.bonds import BondState, KineticsData
+from dolfinx_leuko.closure import FluidResultant, KineticLoad, ModelOptions
 from dolfinx_leuko.coupling import conservative_fluid_force, fluid_traction_on_shell, shell_outline
 from dolfinx_leuko.geometry.shapes import ShapeError
 from dolfinx_leuko.interior_coupling import ViscousCoupling
 from dolfinx_leuko.io import adhesion_output as out_io
 from dolfinx_leuko.io.tables import provenance, write_json, write_resolved
 from dolfinx_leuko.params import ParameterError, quantity
+from dolfinx_leuko.physics.peeling_zone import centroid_x, contact_run, peeling_zone
 from dolfinx_leuko.problems.interior_operator import InteriorOperator
 from dolfinx_leuko.scene import Scene, SceneError, describe_error
 from dolfinx_leuko.scenes.equilibrium import solve_equilibrium
@@ -82,6 +88,7 @@ class AdhesionTables(BaseModel):
     interior_tol: float | str = "10 nm"
     margin: float | str = "1 um"
     end: float | str | None = None
+    limit: float | str | None = None
     onset_from: float | str | None = None
     after_peeling: float | str = "1 s"
     first_step: float | str = "1e-3 s"
@@ -116,6 +123,8 @@ def _resolve(tab: AdhesionTables, p) -> dict:
                                       0.1 * p.cell_radius),
              "margin": quantity("mesh.margin", tab.margin, "cm", 0.0, 2 * p.cell_radius),
              "end": None if tab.end is None else quantity("time.end", tab.end, "s", 1e-6, 1e5),
+             "limit": None if tab.limit is None else quantity("time.limit", tab.limit, "s",
+                                                              1e-6, 1e5),
              "onset_from": None if tab.onset_from is None else quantity(
                  "time.onset_from", tab.onset_from, "dyn/cm**2", 1e-3, 100.0),
              "after_peeling": quantity("time.after_peeling", tab.after_peeling, "s", 0.0, 1e5),
@@ -140,7 +149,15 @@ def validate(scene: Scene) -> dict:
     """The adhesion tables resolved and range-checked."""
     tab = _tables(scene)
     _resolve(tab, scene.physical())
-    return tab.model_dump()
+    return {**tab.model_dump(), "model": model_options(scene).model_dump()}
+
+
+def model_options(scene: Scene) -> ModelOptions:
+    """The ``[model]`` table (SceneError naming the key)."""
+    try:
+        return ModelOptions.model_validate(scene.model)
+    except Exception as e:
+        raise SceneError(describe_error(e, f"{scene.source} [model]")) from None
 
 
 def _tables(scene: Scene) -> AdhesionTables:
@@ -154,8 +171,11 @@ def _tables(scene: Scene) -> AdhesionTables:
 class Adhesion:
     """The coupled transient problem: state, one step, diagnostics, checkpoints."""
 
-    def __init__(self, comm, p, tab: AdhesionTables, r: dict, log=print):
+    def __init__(self, comm, p, tab: AdhesionTables, r: dict, log=print,
+                 model: ModelOptions | None = None):
         self.comm, self.p, self.tab, self.r = comm, p, tab, r
+        self.model = model if model is not None else ModelOptions()
+        circle = self.model.start == "circle"
         R, B = p.cell_radius, p.bending_stiffness
         self.R, self.B, self.w = R, B, p.ring_width
         self.tstar = p.cytoplasm_viscosity * R**3 / B  # the time unit of the coupling (s)
@@ -163,9 +183,13 @@ class Adhesion:
         t0 = time.perf_counter()
         # the wall shear stress of the t0 equilibrium: τ_w, or τ_w0 for a flow onset
         self.tau = p.wall_shear_stress if r["onset_from"] is None else r["onset_from"]
+        if circle and r["onset_from"] is not None:
+            raise SceneError("model.start = 'circle' applies the flow at t0 = 0+; it cannot be "
+                             "combined with time.onset_from")
         eq = solve_equilibrium(comm, p.replace(wall_shear_stress=self.tau), r["contact_length"],
                                tab.level, r["edge"], r["h_cut"], tab.tol, tab.relax, 60,
-                               margin=r["margin"])
+                               margin=r["margin"], apply_flow=not circle)
+        self.flow_started = not circle  # the circle start applies the flow at t0 = 0+
         self.t0_seconds = time.perf_counter() - t0
         self.shell, self.setup, self.flow = eq["shell"], eq["setup"], eq["flow"]
         self.flow_result = eq["flow_result"]
@@ -174,6 +198,10 @@ class Adhesion:
         self.data = KineticsData.from_parameters(p, tab.rate_law)
         self.bonds = BondState(self.shell, self.data, R, self.setup.bond_length,
                                reach=self.setup.bond_length)
+        # the load the kinetics see (also used for the balance angle of every closure)
+        self.kinetic_load = KineticLoad(self.model, p.bond_stiffness, self.w, R)
+        if not self.model.is_default:
+            self.bonds.kinetic_load = self.kinetic_load
         self.interior = InteriorOperator(size=r["interior_size"] / R,
                                          fine=r["interior_fine"] / R)
         self.coupling = ViscousCoupling(self.shell, self.interior, tol=r["interior_tol"] / R)
@@ -184,7 +212,9 @@ class Adhesion:
         self.step = 0
         self.exterior_solves = 1
         self.t_p = None
-        self.end: float | None = r["end"]  # time.end, or t_p + after_peeling once known
+        # time.end, or t_p + after_peeling once known; never beyond time.limit
+        self.end: float | None = r["end"] if r["end"] is not None else r["limit"]
+        self.end_from_tp = False
         self.detached = None
         self.N_edge_prev = None
         self.zone0 = -0.5 * self.setup.zone_length  # the trailing end at t0 (σ)
@@ -238,6 +268,7 @@ class Adhesion:
         tab, r = self.tab, self.r
         if self.N_edge_prev is None:
             self.N_edge_prev = self.edge_density()
+        self.kinetic_load.fluid = self.fluid_resultant()
         dt = bonds.max_step(min(r["max_step"], 1.5 * self.dt), tab.max_change,
                             tab.max_log_change)
         if self.end is not None:
@@ -299,12 +330,25 @@ class Adhesion:
         return {"dt": dt, "newton": res.iterations, "cuts": cuts, "move": move,
                 "cut_reasons": reasons, **info}
 
+    def fluid_resultant(self) -> FluidResultant:
+        """F_s (dyn), T_z about O (dyn·cm) of the flow acting now, and x_O (units R_c)."""
+        fr, tau, R, w = self.flow_result, self.tau, self.R, self.w
+        return FluidResultant(fr.fx * tau * R * w, fr.tz * tau * R**2 * w,
+                              centroid_x(self._shape()))
+
     def start_flow(self) -> None:
-        """Flow onset at t0+: the wall shear stress steps from τ_w0 to τ_w (``time.onset_from``).
+        """The flow at t0+: applied to the bonded circle (``model.start = 'circle'``), or
+        stepped from τ_w0 to τ_w (a flow onset, ``time.onset_from``).
 
         Stokes traction is linear in τ_w for a given shape, but the channel flow's Reynolds
         number is not, so the exterior flow is solved anew at τ_w on the t0 shape.
         """
+        if not self.flow_started:
+            c = time.perf_counter()
+            self.update_exterior()
+            self.flow_started = True
+            self.timing["exterior"] += time.perf_counter() - c
+            return
         if self.tau == self.p.wall_shear_stress:
             return
         from dolfinx_leuko.problems.exterior_flow import ExteriorFlow
@@ -346,29 +390,6 @@ class Adhesion:
         conservative_fluid_force(self.flow, self.shell, nodes, self.stress_ratio,
                                  over_fields=True)
         self.exterior_solves += 1
-
-
-def contact_run(s: np.ndarray, bonded: np.ndarray) -> np.ndarray:
-    """The contact: the unbroken run of bonded dofs (sorted by σ) around σ = 0.
-
-    Isolated patches that form where the membrane crosses the bond length elsewhere join it
-    only when they connect.
-    """
-    out = np.zeros_like(bonded)
-    if not bonded.any():
-        return out
-    k = int(np.argmin(np.abs(s)))
-    if not bonded[k]:
-        near = np.flatnonzero(bonded)
-        k = int(near[np.argmin(np.abs(s[near]))])
-    lo = k
-    while lo > 0 and bonded[lo - 1]:
-        lo -= 1
-    hi = k
-    while hi < len(s) - 1 and bonded[hi + 1]:
-        hi += 1
-    out[lo:hi + 1] = True
-    return out
 
 
 def wall_contact_length(shell, bond_length: float) -> float:
@@ -415,22 +436,17 @@ def diagnostics(sim: Adhesion, extra: dict) -> dict:
     if bonded.any():
         xb = xn[bonded]
         lc = float(xb[:, 0].max() - xb[:, 0].min())
-        # the trailing tension zone: from the upstream end inward to the first ξ ≤ 0
-        k0 = int(np.flatnonzero(bonded)[0])
-        delta = 0.0
-        for k in range(k0 + 1, len(s)):
-            if not bonded[k] or xin[k] <= 0:
-                if xin[k] <= 0 and xin[k - 1] > 0:
-                    f = xin[k - 1] / (xin[k - 1] - xin[k])
-                    xz = xn[k - 1, 0] + f * (xn[k, 0] - xn[k - 1, 0])
-                    delta = float(xz - xn[k0, 0])
-                break
+        # the peeling zone δ: one rule for every scene (physics.peeling_zone)
+        zone = peeling_zone(s, xn[:, 0], xin, Nn, bonded)
+        delta = zone.length
+        share = sim.kinetic_load.load(zone, sim.fluid_resultant())  # the paper's δ balance
         ds = np.gradient(s)
         force = np.where(bonded & (xin > 0), Nn * sim.setup.bond_stiffness * xin * ds, 0.0)
         tilt = np.degrees(np.arctan2(np.abs(vecn[:, 1]), np.abs(vecn[:, 0])))
         mean_tilt = float((force * tilt).sum() / force.sum()) if force.sum() > 0 else None
     else:
-        lc, delta, mean_tilt = 0.0, 0.0, None
+        lc, delta, mean_tilt, zone, share = 0.0, 0.0, None, None, None
+    nan = float("nan")
     fx_b, fy_b = shell.bond_resultant()
     ax, ay = _applied_fluid_resultant(shell)
     unit = B / R**2 * w
@@ -446,6 +462,12 @@ def diagnostics(sim: Adhesion, extra: dict) -> dict:
         "drag_force_dyn": fr.fx * tau * R * w, "lift_force_dyn": fr.fy * tau * R * w,
         "torque_dyn_cm": fr.tz * tau * R**2 * w,
         "bond_tilt_deg": float("nan") if mean_tilt is None else mean_tilt,
+        # the paper's δ-zone balance on this state, whatever the closure: the angle of the
+        # bond force resultant, the bonds in δ, their load and the stretch if they shared it
+        "bond_force_angle_deg": nan if share is None else share.angle_deg,
+        "peeling_zone_bonds": nan if share is None else share.bonds,
+        "peeling_zone_load_dyn": nan if share is None else share.force,
+        "shared_stretch_nm": nan if share is None else share.stretch_cm * 1e7,
         "bond_force_x_dyn": fx_b * unit, "bond_force_y_dyn": fy_b * unit,
         "edge_density_ratio": sim.edge_density() / (sim.data.initial * R**2),
         "area_error": d["area_error"],
@@ -479,8 +501,9 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
         print(f"leuko: adhesion scene '{scene.name}': tau_w = {p.wall_shear_stress:g} dyn/cm^2,"
               f" mu_c = {p.cytoplasm_viscosity:g} P, L_c0 = {r['contact_length'] * 1e4:g} um",
               flush=True)
+    model = model_options(scene)
     try:
-        sim = Adhesion(comm, p, tab, r)
+        sim = Adhesion(comm, p, tab, r, model=model)
     except SolverError as err:
         msg = (f"no t0 equilibrium (the bonds at N_b0 against the flow at tau_w = "
                f"{p.wall_shear_stress:g} dyn/cm^2): {err}")
@@ -499,6 +522,8 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
             print(f"leuko: resumed from {resume} at t = {sim.t:.6g} s (step {sim.step})",
                   flush=True)
     else:
+        if model.start == "circle":
+            sim.start_flow()  # t0 = 0+: the flow acts on the bonded circle
         writer.record(diagnostics(sim, {}), sim)
         sim.start_flow()
     stopped = ""
@@ -507,9 +532,12 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
     progress = out_io.progress(comm, tty)
     try:
         while sim.step < tab.max_steps:
-            if sim.t_p is not None and r["end"] is None and sim.end is None:
-                sim.end = sim.t_p + r["after_peeling"]
+            if sim.t_p is not None and r["end"] is None and not sim.end_from_tp:
+                sim.end = min(sim.t_p + r["after_peeling"], r["limit"] or math.inf)
+                sim.end_from_tp = True
             if sim.end is not None and sim.t >= sim.end - 1e-12:
+                if sim.t_p is None and r["end"] is None:
+                    stopped = f"t_p not reached by time.limit = {r['limit']:g} s"
                 break
             info = sim.advance()
             c = time.perf_counter()
@@ -539,10 +567,12 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
     writer.fields(sim, "end", force=True)
     summary = writer.summary(sim, stopped, time.perf_counter() - wall0, p)
     summary.update(scene=scene.name, kind="adhesion", onset_from_dyn_cm2=r["onset_from"],
+                   model=model.model_dump(),
                    parameters=p.values,
                    provenance=provenance(), timing_s=sim.timing)
     write_json(out_dir / "summary.json", summary, comm)
-    write_resolved(out_dir, scene, {"adhesion": tab.model_dump()}, comm)
+    write_resolved(out_dir, scene, {"adhesion": tab.model_dump(), "model": model.model_dump()},
+                   comm)
     if rank0:
         writer.plots()
         tp = summary["peeling_time_s"]

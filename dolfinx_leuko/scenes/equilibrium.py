@@ -50,11 +50,15 @@ class EquilibriumTables(BaseModel):
 
 def solve_equilibrium(comm, p, contact_length: float, level: int = 1, edge: float = 2e-6,
                       h_cut: float = 1e-5, tol: float = 1e-7, relax: float = 0.7,
-                      max_iterations: int = 60, log=None, margin: float | None = None) -> dict:
+                      max_iterations: int = 60, log=None, margin: float | None = None,
+                      apply_flow: bool = True) -> dict:
     """The t0 equilibrium (lengths in cm); returns the state and the diagnostics.
 
     ``margin`` (cm): fine shell elements over the whole zone and this far beyond its ends
     (for a contact whose edges move later); by default fine only at the edges.
+    ``apply_flow``: False gives the ring bonded over the zone with no flow on it (the
+    ``circle`` start of :mod:`dolfinx_leuko.closure`); the flow problem is built, not solved
+    (``flow_result`` is None).
     """
     R, B = p.cell_radius, p.bending_stiffness
     A0 = p.reference_area / R**2
@@ -72,6 +76,12 @@ def solve_equilibrium(comm, p, contact_length: float, level: int = 1, edge: floa
     force_ratio = stress_ratio  # τ_w R_c (force per width) in units of B/R_c²
     history = []
     x_prev = shell.comm.bcast(shell.shape(), root=0)[:, 1:]
+    if not apply_flow:
+        return {"shell": shell, "setup": setup, "flow": flow, "flow_result": None,
+                "bonds": bond_profile(shell, setup), "diagnostics": shell.diagnostics(),
+                "history": history, "fluid": None,
+                "bond_resultant": shell.bond_resultant(), "applied_fluid": (0.0, 0.0),
+                "stress_ratio": stress_ratio}
 
     def flow_on(shape_iteration):
         outline, nodes = shell_outline(shell, hc)

@@ -1,0 +1,168 @@
+"""Fidelity: each modelling closure alone and combined, beside the paper's numbers.
+
+    ./leuko bench fidelity [--taus 3,6,9] [--cases local,paper_shared,...] [--jobs 2]
+                           [--limit 12] [--out DIR] [--set key=value ...]
+    ./leuko bench fidelity --sensitivity [--jobs 2] [--out DIR]
+
+Each case is the default scene (Table 1) with the ``[model]`` options of the case
+(:mod:`dolfinx_leuko.closure`), run at each wall shear stress to t_p (or to ``--limit``
+seconds when t_p is not reached), as its own process, ``--jobs`` at a time. The table gives
+t_p, β = (H_c/W_c)_tp/(H_c/W_c)_t0, the balance angle θ_b = atan(F_v/F_s) of the δ-zone
+bond force and the geometric tilt, δ/L_c, L_c and F_s at t0 and t_p, beside the paper's values.
+``--sensitivity``: under ``scenes/paper.toml`` at τ_w = 6, t_p against the δ-zone load
+factor and against N_l over Table 1's 2-5e10 cm⁻².
+Writes ``DIR/fidelity.json`` and ``DIR/fidelity.md`` (``sensitivity.*`` with
+``--sensitivity``); each run keeps its folder under ``DIR/runs/``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+DEFAULT = ROOT / "dolfinx_leuko" / "scenes" / "default.toml"
+PAPER = ROOT / "scenes" / "paper.toml"
+
+# name: (scene, [model] overrides); the paper's scene is the closest combination
+CASES = {
+    "local": (DEFAULT, []),
+    "rest_beyond": (DEFAULT, ["model.beyond_zone=rest"]),
+    "paper_shared": (DEFAULT, ["model.kinetic_load=paper_shared"]),
+    "paper_profile": (DEFAULT, ["model.kinetic_load=paper_profile"]),
+    "circle": (DEFAULT, ["model.start=circle"]),
+    "circle+paper_shared": (DEFAULT, ["model.start=circle", "model.kinetic_load=paper_shared"]),
+    "paper.toml": (PAPER, []),
+}
+PAPER_VALUES = {  # the paper's statements (text, Figs 4, 6, 9, 11)
+    "peeling_time_s": {6.0: "3.8"},
+    "shape_change_ratio": "≈ 0.8 (Fig 4a, 11)",
+    "bond_force_angle": "45.5-65 (τ_w 3-9)",
+    "peeling_zone_ratio": "0.02-0.04 (Fig 9a)",
+    "drag_force": "1.3-2.3e-5 (τ_w 3-9)",
+}
+
+
+def child_env() -> dict:
+    """The environment for a child run: without the MPI singleton's variables."""
+    return {k: v for k, v in os.environ.items()
+            if not k.startswith(("OMPI_COMM", "OMPI_MCA_ess", "PMIX", "OMPI_FILE", "OMPI_UNIVERSE",
+                                 "OMPI_APP", "OMPI_FIRST", "OMPI_NUM", "OMPI_ARGV",
+                                 "OMPI_MCA_orte", "OMPI_MCA_pmix"))}
+
+
+def run_case(label: str, scene: Path, sets: list[str], out: Path) -> dict:
+    """One run as its own process; its summary (or the failure) as a row."""
+    out.mkdir(parents=True, exist_ok=True)
+    cmd = [sys.executable, "-m", "dolfinx_leuko", "run", str(scene), "--out", str(out)]
+    for s in sets:
+        cmd += ["--set", s]
+    t0 = time.perf_counter()
+    with open(out / "run.log", "w") as log:
+        rc = subprocess.call(cmd, stdout=log, stderr=subprocess.STDOUT, env=child_env())
+    row = {"case": label, "returncode": rc, "wall_s": time.perf_counter() - t0, "sets": sets}
+    try:
+        row.update(json.loads((out / "summary.json").read_text()))
+    except (OSError, ValueError) as e:
+        row["stopped"] = f"no summary ({e})"
+    print(f"bench fidelity: {label}: t_p = {row.get('peeling_time_s')} "
+          f"({row['wall_s']:.0f} s)", flush=True)
+    return row
+
+
+def fmt(v, f=".3g"):
+    return "—" if v is None else format(v, f)
+
+
+def pct(v):
+    return "—" if v is None else f"{100 * v:.1f}"
+
+
+def table(rows: list[dict]) -> list[str]:
+    lines = ["| τ_w | case | t_p (s) | β | θ_b t0 / t_p (°) | tilt t0 / t_p (°) | "
+             "δ/L_c t0 / t_p (%) | L_c t0 / t_p (µm) | F_s t0 / t_p (1e-5 dyn) | ended |",
+             "|---" * 10 + "|"]
+    for r in rows:
+        tau = r.get("parameters", {}).get("wall_shear_stress")
+        fs0, fsp = r.get("drag_force_t0_dyn"), r.get("drag_force_tp_dyn")
+        lines.append(
+            f"| {fmt(tau, 'g')} | {r['case']} | {fmt(r.get('peeling_time_s'), '.3f')} | "
+            f"{fmt(r.get('shape_change_ratio'), '.3f')} | "
+            f"{fmt(r.get('bond_force_angle_deg_t0'), '.1f')} / "
+            f"{fmt(r.get('bond_force_angle_deg_tp'), '.1f')} | "
+            f"{fmt(r.get('bond_tilt_deg_t0'), '.1f')} / {fmt(r.get('bond_tilt_deg_tp'), '.1f')} | "
+            f"{pct(r.get('peeling_zone_ratio_t0'))} / {pct(r.get('peeling_zone_ratio_tp'))} | "
+            f"{fmt(r.get('contact_length_t0_um'), '.2f')} / "
+            f"{fmt(r.get('contact_length_tp_um'), '.2f')} | "
+            f"{fmt(None if fs0 is None else fs0 * 1e5, '.3f')} / "
+            f"{fmt(None if fsp is None else fsp * 1e5, '.3f')} | "
+            f"{(r.get('stopped') or 'at t_p')[:60]} |")
+    return lines
+
+
+def sensitivity_table(rows: list[dict]) -> list[str]:
+    lines = ["| varied | value | t_p (s) | β | θ_b t_p (°) | δ/L_c t_p (%) | ended |",
+             "|---" * 7 + "|"]
+    for r in rows:
+        lines.append(f"| {r['varied']} | {r['value']} | {fmt(r.get('peeling_time_s'), '.3f')} "
+                     f"| {fmt(r.get('shape_change_ratio'), '.3f')} | "
+                     f"{fmt(r.get('bond_force_angle_deg_tp'), '.1f')} | "
+                     f"{pct(r.get('peeling_zone_ratio_tp'))} | "
+                     f"{(r.get('stopped') or 'at t_p')[:60]} |")
+    return lines
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--taus", default="3,6,9")
+    ap.add_argument("--cases", default=",".join(CASES))
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--limit", type=float, default=12.0, help="the last time if no t_p (s)")
+    ap.add_argument("--sensitivity", action="store_true")
+    ap.add_argument("--out", default="results/bench-fidelity")
+    ap.add_argument("--set", action="append", default=[])
+    args = ap.parse_args()
+    out = Path(args.out)
+    common = [f"time.limit={args.limit}", 'time.after_peeling="0.05 s"',
+              'time.fields_every="100 s"', *args.set]
+    jobs = []
+    if args.sensitivity:
+        for f in (0.8, 1.0, 1.25, 1.5, 2.0):
+            jobs.append(({"varied": "model.load_factor", "value": f}, PAPER,
+                         [*common, f"model.load_factor={f}"]))
+        for nl in (2e10, 5e10):
+            jobs.append(({"varied": "parameters.ligand_density", "value": nl}, PAPER,
+                         [*common, f"parameters.ligand_density={nl}"]))
+    else:
+        for tau in (float(v) for v in args.taus.split(",")):
+            for name in args.cases.split(","):
+                scene, sets = CASES[name]
+                jobs.append(({"case": name, "tau": tau}, scene,
+                              [*common, *sets, f"parameters.wall_shear_stress={tau}"]))
+
+    def go(job):
+        meta, scene, sets = job
+        label = "-".join(f"{v}" for v in meta.values()).replace("+", "_")
+        row = run_case(meta.get("case", label), scene, sets, out / "runs" / label)
+        row.update(meta)
+        return row
+
+    with ThreadPoolExecutor(max_workers=args.jobs) as ex:
+        rows = list(ex.map(go, jobs))
+    out.mkdir(parents=True, exist_ok=True)
+    stem = "sensitivity" if args.sensitivity else "fidelity"
+    (out / f"{stem}.json").write_text(json.dumps(rows, indent=2, default=str))
+    lines = sensitivity_table(rows) if args.sensitivity else table(rows)
+    lines += ["", "The paper: " + "; ".join(f"{k}: {v}" for k, v in PAPER_VALUES.items())]
+    (out / f"{stem}.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,157 @@
+"""The modelling closures of ``[model]``: the peeling zone δ and the load the kinetics see."""
+
+import math
+
+from mpi4py import MPI
+
+import numpy as np
+import pytest
+
+from dolfinx_leuko.bonds import BondState, KineticsData
+from dolfinx_leuko.closure import FluidResultant, KineticLoad, ModelOptions
+from dolfinx_leuko.params import make_parameters
+from dolfinx_leuko.physics.peeling_zone import centroid_x, contact_run, peeling_zone
+from dolfinx_leuko.scenes.equilibrium import solve_equilibrium
+
+
+def test_peeling_zone_is_mesh_independent():
+    """A stretch falling linearly to zero at σ = 0.3 and a linear density: δ and the bond
+    count are exact on any mesh that brackets the zero (no steps of the mesh)."""
+    for n in (7, 40, 333):
+        s = np.sort(np.r_[np.linspace(-1.0, 1.0, n), np.random.default_rng(n).uniform(-1, 1, 5)])
+        x = 2.0 * s + 0.1          # current x: the membrane stretched 2×
+        xi = 0.3 - s                # zero at σ = 0.3 (inward from the trailing end σ = −1)
+        N = 1.0 + 0.5 * s
+        z = peeling_zone(s, x, xi, N, np.ones_like(s, dtype=bool))
+        assert z.sigma_end == pytest.approx(0.3, abs=1e-14)
+        assert z.length == pytest.approx(2.0 * 1.3, abs=1e-13)
+        # ∫_{-1}^{0.3} (1 + σ/2) dσ and the bond-weighted centre in x
+        n_exact = 1.3 + 0.25 * (0.09 - 1.0)
+        assert z.bonds == pytest.approx(n_exact, rel=1e-13)
+        m1 = (0.045 - 0.5) + (0.027 + 1.0) / 6.0  # ∫ σ (1 + σ/2) dσ
+        assert z.centre == pytest.approx(2.0 * m1 / n_exact + 0.1, rel=1e-12)
+
+
+def test_peeling_zone_edge_cases():
+    s = np.linspace(-1, 1, 11)
+    bonded = contact_run(s, np.abs(s) < 0.55)
+    z = peeling_zone(s, s, -np.ones_like(s), np.ones_like(s), bonded)
+    assert z.length == 0.0 and z.sigma_start == pytest.approx(-0.4)  # compressed edge: δ = 0
+    assert peeling_zone(s, s, s, s, np.zeros_like(s, dtype=bool)) is None
+    # a square's centroid
+    assert centroid_x(np.array([[1.0, 0], [3, 0], [3, 2], [1, 2]])) == pytest.approx(2.0)
+
+
+@pytest.fixture(scope="module")
+def bonded_ring():
+    """The Table 1 ring bonded over 2 µm, no flow (the ``circle`` start), coarse."""
+    p = make_parameters({})
+    eq = solve_equilibrium(MPI.COMM_WORLD, p, 2e-4, level=0, edge=4e-6, apply_flow=False)
+    data = KineticsData.from_parameters(p)
+    bonds = BondState(eq["shell"], data, p.cell_radius, eq["setup"].bond_length,
+                      reach=eq["setup"].bond_length)
+    yield p, eq, bonds
+    eq["shell"].destroy()
+    eq["flow"].flow.destroy()
+
+
+def _kinetic_stretch(bonds, p, km):
+    """ξ_k (cm) back from K− = K−0 exp((K_s − K_ts) ξ²/2k_BT) (eq 9)."""
+    e = np.log(km / p.off_rate)
+    return np.sqrt(np.maximum(e, 0.0) * 2.0 * p.kBT / (p.bond_stiffness
+                                                        - p.transition_stiffness))
+
+
+def _in_zone(bonds, load):
+    xi, _ = bonds.stretch()
+    z, _ = load.zone(bonds, xi)
+    bonded = bonds.N.x.array > bonds.N_c
+    return xi, z, bonded & z.contains(bonds.sigma), bonded & (bonds.sigma > z.sigma_end + 1e-12)
+
+
+def _integral_over_zone(bonds, z, f, g):
+    """∫_δ f g dσ from every rank's dofs (one value per σ; f, g piecewise linear)."""
+    from dolfinx_leuko.physics.peeling_zone import _integral
+
+    comm = bonds.shell.comm
+    n = bonds.N.function_space.dofmap.index_map.size_local
+    parts = comm.allgather((bonds.sigma[:n], f[:n], g[:n], bonds.N.x.array[:n]))
+    s, u, v, N = (np.concatenate([a[k] for a in parts]) for k in range(4))
+    key = np.round(s, 12)
+    order = np.lexsort((-N, key))
+    pick = order[np.r_[True, key[order][1:] != key[order][:-1]]]
+    return _integral(s[pick], u[pick], z.sigma_start, z.sigma_end, v[pick])
+
+
+@pytest.mark.parallel
+@pytest.mark.parametrize("mode", ["paper_shared", "paper_profile"])
+def test_paper_load_carries_the_fluid_resultant(bonded_ring, mode):
+    """The δ-zone bonds, at the stretch the kinetics see, carry exactly the paper's load
+    √(F_s² + (T_z/arm)²) (to 1e-8), and bonded points beyond δ have K±0."""
+    p, eq, bonds = bonded_ring
+    R, w = p.cell_radius, p.ring_width
+    load = KineticLoad(ModelOptions(kinetic_load=mode), p.bond_stiffness, w, R)
+    xO = centroid_x(bonds.shell.comm.bcast(bonds.shell.shape(), root=0)[:, 1:])
+    load.fluid = FluidResultant(drag=1.9e-5, torque=-5.1e-9, pivot_x=xO)
+    bonds.kinetic_load = load
+    try:
+        xi, z, in_d, beyond = _in_zone(bonds, load)
+        kp, km = bonds.rates(xi)
+    finally:
+        bonds.kinetic_load = None
+    assert z.length > 0 and in_d.any() and beyond.any()
+    xk = _kinetic_stretch(bonds, p, km)  # cm
+    N_cgs = bonds.N.x.array / R**2
+    if mode == "paper_shared":  # one stretch for all of them: K_s ξ_δ ∫_δ N dS × w
+        assert np.ptp(xk[in_d]) < 1e-12 * xk[in_d].max()
+        carried = p.bond_stiffness * xk[in_d].mean() * _integral_over_zone(
+            bonds, z, N_cgs, np.full_like(N_cgs, R)) * w
+    else:  # the local profile scaled by one factor c: c K_s ∫_δ N ξ dS × w
+        keep = in_d & (xi * R > 1e-9)
+        ratio = xk[keep] / (xi[keep] * R)
+        assert np.ptp(ratio) < 1e-7 * ratio.max()
+        carried = ratio.mean() * p.bond_stiffness * _integral_over_zone(
+            bonds, z, N_cgs, np.maximum(xi, 0.0) * R * R) * w
+    arm = (xO - z.centre) * R
+    expected = math.hypot(1.9e-5, 5.1e-9 / arm)
+    assert carried == pytest.approx(expected, rel=1e-8)
+    assert load.last.force == pytest.approx(expected, rel=1e-12)
+    kp0 = p.on_rate / R**2
+    assert np.allclose(km[beyond], p.off_rate, rtol=1e-14)
+    assert np.allclose(kp[beyond], kp0, rtol=1e-14)
+
+
+@pytest.mark.parallel
+def test_local_closure_is_the_default(bonded_ring):
+    """With every option at its default the kinetics see the true stretch (the default run
+    is unchanged), and ``beyond_zone = 'rest'`` alone changes only the bonded points beyond δ."""
+    p, eq, bonds = bonded_ring
+    xi, _ = bonds.stretch()
+    ref = bonds.rates(xi)
+    opts = ModelOptions()
+    assert opts.is_default and not opts.rest_beyond
+    load = KineticLoad(ModelOptions(beyond_zone="rest"), p.bond_stiffness, p.ring_width,
+                       p.cell_radius)
+    bonds.kinetic_load = load
+    try:
+        _, z, in_d, beyond = _in_zone(bonds, load)
+        kp, km = bonds.rates(xi)
+    finally:
+        bonds.kinetic_load = None
+    same = ~beyond
+    assert np.array_equal(km[same], ref[1][same]) and np.array_equal(kp[same], ref[0][same])
+    assert np.allclose(km[beyond], p.off_rate, rtol=1e-14)
+
+
+def test_circle_start_is_the_unloaded_bonded_ring(bonded_ring):
+    """``start = 'circle'``: no flow acts at t = 0; the ring bonded over the zone is mirror
+    symmetric about x = 0 (x(−σ) = −x(σ), y(−σ) = y(σ)) and its bonds pull straight down."""
+    p, eq, bonds = bonded_ring
+    assert eq["flow_result"] is None
+    xs = eq["shell"].comm.bcast(eq["shell"].shape(), root=0)
+    s, x, y = xs[:, 0], xs[:, 1], xs[:, 2]
+    per = 2.0 * math.pi
+    assert np.abs(np.interp(-s, s, x, period=per) + x).max() < 1e-8
+    assert np.abs(np.interp(-s, s, y, period=per) - y).max() < 1e-8
+    fx, fy = eq["bond_resultant"]
+    assert abs(fx) < 1e-8 * max(abs(fy), 1.0)
