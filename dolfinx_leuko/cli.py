@@ -1,34 +1,89 @@
-"""The command line: ``python3 -m dolfinx_leuko run|study|bench|params`` (``./leuko`` wraps it).
+"""The command line: ``leuko COMMAND`` (the installed entry point, ``python3 -m dolfinx_leuko``).
 
-Errors in the user's input (scene files, ``--set`` values, names) end with one line on
-stderr and exit status 2, never a traceback.
+``./leuko`` runs the same commands inside the environment it builds. Errors in the user's
+input (scene files, ``--set`` values, names, options) end with one line on stderr,
+``leuko: error: ...``, and exit status 2, never a traceback.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import re
 import runpy
 import sys
 from pathlib import Path
 
-from mpi4py import MPI
-
-from dolfinx_leuko.io.tables import write_json
+from dolfinx_leuko import __version__
 from dolfinx_leuko.params import ParameterError, table
 from dolfinx_leuko.scene import SceneError, load_scene
 
-BENCH_DIR = Path(__file__).resolve().parent.parent / "benchmarks"
+REPO = Path(__file__).resolve().parent.parent
+BENCH_DIR = REPO / "benchmarks"
+VERSION = f"dolfinx_leuko {__version__}"
+# the subcommands, the same as ./leuko's
+COMMANDS = ("run", "study", "bench", "report", "fit", "params", "test", "python", "mpirun",
+            "shell", "env", "help")
+# these take any arguments and hand them to a program of the environment
+PASSTHROUGH = ("test", "python", "mpirun", "shell", "env")
+ENV_ACTIONS = ("build", "rebuild", "path", "info")
+DRY_RUN_HELP = ("validate the scene and print it, its parameters and derived numbers as JSON "
+                "on stdout; writes no file (a run folder is left as it is)")
 
 
 class UsageError(ValueError):
     """A command line that cannot be carried out."""
 
 
+def _comm():
+    from mpi4py import MPI
+
+    return MPI.COMM_WORLD
+
+
+def _rank() -> int:
+    """This process's MPI rank, without starting MPI if it has not started."""
+    if "mpi4py.MPI" in sys.modules:
+        return _comm().rank
+    for var in ("OMPI_COMM_WORLD_RANK", "PMIX_RANK", "PMI_RANK"):
+        if os.environ.get(var, "").isdigit():
+            return int(os.environ[var])
+    return 0
+
+
+def _launched_size() -> int | None:
+    """The number of ranks mpirun started, None when not started by mpirun."""
+    for var in ("OMPI_COMM_WORLD_SIZE", "PMI_SIZE"):
+        if os.environ.get(var, "").isdigit():
+            return int(os.environ[var])
+    return None
+
+
 def _err(msg: str) -> int:
-    if MPI.COMM_WORLD.rank == 0:
+    if _rank() == 0:
         print(f"leuko: error: {msg}", file=sys.stderr)
     return 2
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with its errors on one line, ``leuko: error: ...``, and exit status 2."""
+
+    def error(self, message: str):
+        """Print one line and exit with status 2."""
+        message = re.sub(r"^argument (--?[\w-]+)(/--?[\w-]+)*: (?=')", r"\1 ", message)
+        message = re.sub(r"^argument (--?[\w-]+)(/--?[\w-]+)*: ", r"\1: ", message)
+        message = re.sub(r"^argument [\w-]+: ", "", message)
+        _err(f"{message} (see {self.prog} --help)")
+        sys.exit(2)
+
+
+def _ranks(text: str) -> int:
+    """An ``--np`` value: a positive whole number."""
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(
+            f"'{text}': expected a positive whole number of MPI ranks (1, 2, 3, ...)")
+    return int(text)
 
 
 def derived_numbers(scene) -> dict:
@@ -57,10 +112,10 @@ def derived_numbers(scene) -> dict:
 
 
 def cmd_run(args) -> int:
-    """Run one scene (or report what it would do with ``--dry-run``)."""
+    """Run one scene (or print what it would do with ``--dry-run``, writing nothing)."""
     from dolfinx_leuko import scenes
 
-    comm = MPI.COMM_WORLD
+    comm = _comm()
     scene_path = args.scene
     if args.resume is not None and scene_path is None:
         # the resolved scene the run wrote
@@ -71,17 +126,18 @@ def cmd_run(args) -> int:
     scene = load_scene(scene_path, args.set)
     out = Path(args.out or (args.resume if args.resume else Path("results") / scene.name))
     if args.dry_run:
+        # printed only: a dry run writes no file, so a finished run in ``out`` stays as it is
         report = {
             "scene": scene.model_dump(),
             "resolved": scenes.validate(scene),
             "parameters": scene.physical().values,
             "derived": derived_numbers(scene),
             "runner": scenes.describe(scene.kind),
+            "output_folder": str(out),
             "dry_run": True,
         }
         if comm.rank == 0:
             print(json.dumps(report, indent=2, default=str))
-        write_json(out / "summary.json", report, comm)
         return 0
     scenes.run(scene, out, comm, resume=args.resume)
     return 0
@@ -93,7 +149,7 @@ def cmd_study(args) -> int:
 
     path = Path(args.study)
     out = Path(args.out or Path("results") / path.stem)
-    rows = run_study(path, out, args.set, dry_run=args.dry_run, tiny=args.tiny)
+    rows = run_study(path, out, args.set, dry_run=args.dry_run, comm=_comm(), tiny=args.tiny)
     return 1 if any(r["error"] for r in rows) else 0
 
 
@@ -102,7 +158,7 @@ def cmd_bench(args, rest: list[str]) -> int:
     names = sorted(p.stem.replace("_", "-") for p in BENCH_DIR.glob("*.py")
                    if not p.stem.startswith("_"))
     if args.name == "list":
-        if MPI.COMM_WORLD.rank == 0:
+        if _rank() == 0:
             print("\n".join(names) if names else "(no benchmarks)")
         return 0
     if args.name not in names:
@@ -120,7 +176,7 @@ def cmd_bench(args, rest: list[str]) -> int:
 
 def cmd_params(args) -> int:
     """Print the parameter registry (key, unit, default, validated range, source)."""
-    if MPI.COMM_WORLD.rank == 0:
+    if _rank() == 0:
         for r in table():
             rng = f"[{r['low']:g}, {r['high']:g}]" if r["unit"] or r["low"] != -float("inf") else ""
             print(f"{r['key']:24s} {r['symbol']:10s} {str(r['default']):>14s} "
@@ -130,39 +186,50 @@ def cmd_params(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    ap = argparse.ArgumentParser(prog="leuko", description=__doc__.splitlines()[0])
-    sub = ap.add_subparsers(dest="command", required=True)
+    ap = Parser(prog="leuko", description=__doc__.splitlines()[0], allow_abbrev=False)
+    ap.add_argument("--version", action="version", version=VERSION)
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                            parser_class=Parser)
+    np_help = "run on N MPI ranks (mpirun -n N)"
 
-    run = sub.add_parser("run", help="run a scene (default: the default scene)")
+    run = sub.add_parser("run", help="run a scene (default: the default scene)",
+                         allow_abbrev=False)
     run.add_argument("scene", nargs="?", help="scene TOML file")
+    run.add_argument("--np", type=_ranks, metavar="N", help=np_help)
     run.add_argument("--out", help="output folder (default results/<scene name>)")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a scene value, e.g. parameters.wall_shear_stress=9")
-    run.add_argument("--dry-run", action="store_true",
-                     help="validate and print the scene, its parameters and derived numbers")
+    run.add_argument("--dry-run", action="store_true", help=DRY_RUN_HELP)
     run.add_argument("--resume", metavar="DIR",
                      help="continue the run in DIR from its last checkpoint")
 
-    bench = sub.add_parser("bench", help="run a benchmark ('list' shows them)")
-    bench.add_argument("name")
-    bench.add_argument("--out")
-    bench.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-
-    study = sub.add_parser("study", help="run a parameter study (a sweep of scenes)")
+    study = sub.add_parser("study", help="run a parameter study (a sweep of scenes)",
+                           allow_abbrev=False)
     study.add_argument("study", help="study TOML file")
+    study.add_argument("--np", type=_ranks, metavar="N", help=np_help)
     study.add_argument("--out", help="output folder (default results/<study name>)")
     study.add_argument("--tiny", action="store_true",
                        help="only the first and last value of the first swept key and the "
                             "first of the others (a quick check)")
     study.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                        help="override a value of the base scene")
-    study.add_argument("--dry-run", action="store_true", help="list the scenes, run none")
+    study.add_argument("--dry-run", action="store_true",
+                       help="list the scenes, run none; writes no file")
 
-    sub.add_parser("params", help="the parameter registry")
-    report = sub.add_parser("report", help="the paper's numbers beside ours (Markdown, HTML)")
+    bench = sub.add_parser("bench", help="run a benchmark ('list' shows them)",
+                           allow_abbrev=False)
+    bench.add_argument("name")
+    bench.add_argument("--np", type=_ranks, metavar="N", help=np_help)
+    bench.add_argument("--out")
+    bench.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+
+    report = sub.add_parser("report", help="the paper's numbers beside ours (Markdown, HTML)",
+                            allow_abbrev=False)
     report.add_argument("folders", nargs="+", help="run or study folders to read")
-    report.add_argument("--out", default="results/report", help="where report.md goes")
-    fit = sub.add_parser("fit", help="fit parameters to measured L_c(t) (and H_c/W_c(t))")
+    report.add_argument("--out", default="results/report",
+                        help="where report.md and report.html go (default results/report)")
+    fit = sub.add_parser("fit", help="fit parameters to measured L_c(t) (and H_c/W_c(t))",
+                         allow_abbrev=False)
     fit.add_argument("data", help="CSV: t_s, contact_length_um and/or shape_ratio")
     fit.add_argument("--params", default="cytoplasm_viscosity,bending_stiffness",
                      help="parameters to fit (comma separated registry keys)")
@@ -173,6 +240,17 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override a value of the base scene")
     fit.add_argument("--max-evaluations", type=int, default=40)
     fit.add_argument("--out", default="results/fit")
+    sub.add_parser("params", help="the parameter registry: key, symbol, default, unit, "
+                                  "validated range, source")
+    # listed here for --help; main() hands their arguments on as they are
+    sub.add_parser("test", add_help=False,
+                   help="the test suite: serial, on 2 MPI ranks, then every demo (fast mode)")
+    sub.add_parser("python", add_help=False, help="python3 of the environment")
+    sub.add_parser("mpirun", add_help=False, help="mpirun of the environment")
+    sub.add_parser("shell", add_help=False, help="a shell in the environment")
+    sub.add_parser("env", add_help=False,
+                   help="the environment: build, rebuild, path or info")
+    sub.add_parser("help", help="this text")
     return ap
 
 
@@ -193,7 +271,7 @@ def cmd_fit(args) -> int:
             raise UsageError(f"fit: {len(start)} start values for {len(names)} parameters")
     res = run_fit(Path(args.data), names, Path(args.out), args.scene, start, args.set,
                   args.max_evaluations)
-    if MPI.COMM_WORLD.rank == 0:
+    if _comm().rank == 0:
         print(f"leuko: fit after {res.evaluations} runs: {report_line(res)} -> {args.out}")
     return 0
 
@@ -205,19 +283,92 @@ def cmd_report(args) -> int:
     missing = [f for f in args.folders if not Path(f).is_dir()]
     if missing:
         raise UsageError(f"report: no such folder: {', '.join(missing)}")
-    if MPI.COMM_WORLD.rank == 0:
+    if _comm().rank == 0:
         path = write(Path(args.out), [Path(f) for f in args.folders])
         print(f"leuko: report -> {path} (and report.html)")
     return 0
 
 
+def cmd_passthrough(command: str, rest: list[str]) -> int:
+    """``test``, ``python``, ``mpirun``, ``shell``, ``env``: programs of this environment."""
+    if command == "python":
+        os.execv(sys.executable, [sys.executable, *rest])
+    if command == "mpirun":
+        os.execvp("mpirun", ["mpirun", *rest])
+    if command == "shell":
+        os.execvp("bash", ["bash", *(rest or ["-l"])])
+    if command == "test":
+        script = REPO / "tests" / "run_all.sh"
+        if not script.is_file():
+            raise UsageError(f"test: no test suite at {script} (it comes with the "
+                             "repository, not with the installed package)")
+        os.environ["LEUKO_REPO"] = str(REPO)
+        os.chdir(REPO)
+        os.execvp("sh", ["sh", str(script), *rest])
+    action = rest[0] if rest else "build"
+    if action not in ENV_ACTIONS or len(rest) > 1:
+        raise UsageError(f"env {' '.join(rest)}: expected one of {', '.join(ENV_ACTIONS)}")
+    if action == "path":
+        print(sys.prefix)
+        return 0
+    missing = []
+    versions = {"python": sys.version.split()[0], "dolfinx_leuko": __version__}
+    for mod in ("dolfinx", "mpi4py", "petsc4py", "gmsh", "pint", "pydantic"):
+        try:
+            versions[mod] = getattr(__import__(mod), "__version__", "?")
+        except ImportError:
+            missing.append(mod)
+    if action == "info":
+        print(f"executable={sys.executable}")
+        for k, v in versions.items():
+            print(f"{k}={v}")
+    if missing:
+        print(f"leuko: {sys.executable} lacks {', '.join(missing)} (./leuko builds an "
+              "environment that has them)", file=sys.stderr)
+        return 1
+    if action in ("build", "rebuild"):
+        print(f"leuko: this python has every package: {sys.executable}")
+    return 0
+
+
+def _without_np(argv: list[str]) -> list[str]:
+    out, skip = [], False
+    for a in argv:
+        if skip:
+            skip = False
+        elif a == "--np":
+            skip = True
+        elif not a.startswith("--np="):
+            out.append(a)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] in PASSTHROUGH:
+        try:
+            return cmd_passthrough(argv[0], argv[1:])
+        except UsageError as e:
+            return _err(str(e))
     ap = build_parser()
     args, rest = ap.parse_known_args(argv)
     if rest and args.command != "bench":
-        ap.error(f"unrecognised arguments: {' '.join(rest)}")
+        ap.error(f"{args.command}: unrecognized arguments: {' '.join(rest)}")
+    if args.command == "help":
+        print(ap.format_help(), end="")
+        return 0
+    np_ = getattr(args, "np", None)
+    if np_ is not None:
+        size = _launched_size()
+        if size is None and np_ > 1:
+            # not under mpirun: start this command again on N ranks
+            cmd = ["mpirun", "-n", str(np_), sys.executable, "-m", "dolfinx_leuko",
+                   *_without_np(argv)]
+            os.execvp("mpirun", cmd)
+        if size is not None and size != np_:
+            return _err(f"--np {np_}: this command already runs on {size} MPI ranks "
+                        "(give --np or mpirun -n, not both)")
     try:
         if args.command == "run":
             return cmd_run(args)
@@ -236,10 +387,10 @@ def main(argv: list[str] | None = None) -> int:
         return _err(str(e))
     except Exception:
         # an unexpected error on some ranks only would leave the others waiting: abort all
-        if MPI.COMM_WORLD.size > 1:
+        if "mpi4py.MPI" in sys.modules and _comm().size > 1:
             import traceback
 
             traceback.print_exc()
             sys.stderr.flush()
-            MPI.COMM_WORLD.Abort(1)
+            _comm().Abort(1)
         raise

@@ -112,7 +112,8 @@ def _model_named(title: str):
     todo, found = list(BaseModel.__subclasses__()), None
     while todo:
         cls = todo.pop()
-        if cls.__name__ == title and (found is None or cls.__module__.startswith("dolfinx_leuko")):
+        ours = cls.__module__.startswith("dolfinx_leuko")
+        if cls.__name__ == title and (found is None or ours):
             found = cls
         todo += cls.__subclasses__()
     return found
@@ -184,19 +185,17 @@ def _describe_one(loc: tuple, errs: list[dict], rec: dict, model, is_scene: bool
     where = _where(rec, dotted, source) if (rec or source) else ""
     kind = rec.get("kind")
     if err["type"] == "extra_forbidden":
-        if is_scene and table is None:
-            tables = _scene_tables()
-            if isinstance(err.get("input"), dict):
-                return where, (f"unknown table [{key}] (allowed: "
-                        f"{', '.join(f'[{t}]' for t in tables)})"
-                        + _hint(key, tables, "[{}]"))
-            return where, (f"unknown key '{key}' (allowed at the top of a scene: "
-                    f"{', '.join(_scene_scalars())}; and the tables "
-                    f"{', '.join(f'[{t}]' for t in tables)})"
-                    + _hint(key, _scene_scalars() + tables))
-        allowed = list(getattr(model, "model_fields", {})) if model is not None else []
+        tables = _scene_tables()
+        if is_scene and isinstance(err.get("input"), dict):
+            return where, (f"unknown table [{key}] (allowed: "
+                           f"{', '.join(f'[{t}]' for t in tables)})"
+                           + _hint(key, tables, "[{}]"))
         if is_scene:
-            allowed = []  # the tables' keys are checked by the kind
+            return where, (f"unknown key '{key}' (allowed at the top of a scene: "
+                           f"{', '.join(_scene_scalars())}; and the tables "
+                           f"{', '.join(f'[{t}]' for t in tables)})"
+                           + _hint(key, _scene_scalars() + tables))
+        allowed = list(getattr(model, "model_fields", {}))
         scope = f"[{table}]" if table else "this scene"
         of = (f"{'an' if kind[:1] in 'aeiou' else 'a'} {kind} scene"
               if isinstance(kind, str) and kind else "this scene")

@@ -38,7 +38,7 @@ def test_units_convert_to_cgs(key, text, cgs):
 def test_range_and_name_errors():
     with pytest.raises(ParameterError, match=r"cell_radius = -1 cm is outside .*\[0.0001, 0.002\]"):
         to_cgs("cell_radius", -1.0)
-    with pytest.raises(ParameterError, match="did you mean cell_radius"):
+    with pytest.raises(ParameterError, match="did you mean 'cell_radius'"):
         to_cgs("cell_radus", 1.0)
     with pytest.raises(ParameterError, match="cannot read it as a quantity in cm"):
         to_cgs("cell_radius", "4 seconds")
@@ -102,8 +102,8 @@ def test_cli_errors_are_one_line():
 
 
 @pytest.mark.parametrize("args,words", [
-    (["scenes/peel.toml", "--set", "load.pul=3"], "pul: Extra inputs are not permitted"),
-    (["--set", "mesh.level=9"], "level: Input should be less than or equal to 6"),
+    (["scenes/peel.toml", "--set", "load.pul=3"], "--set load.pul=3: unknown key 'pul' in [load]"),
+    (["--set", "mesh.level=9"], "--set mesh.level=9: input should be less than or equal to 6"),
     (["scenes/equilibrium.toml", "--set", 'mesh.h_cut="1 nm"'], "mesh.h_cut = 1e-07 cm"),
     (["scenes/equilibrium.toml"], None),
 ])
