@@ -1,7 +1,7 @@
 """Fidelity: each modelling closure alone and combined, beside the paper's numbers.
 
     ./leuko bench fidelity [--taus 3,6,9] [--cases local,paper_shared,...] [--jobs 2]
-                           [--limit 12] [--out DIR] [--set key=value ...]
+                           [--limit 12] [--max_change 0.05] [--out DIR] [--set key=value ...]
     ./leuko bench fidelity --sensitivity [--jobs 2] [--out DIR]
 
 Each case is the default scene (Table 1) with the ``[model]`` options of the case
@@ -23,7 +23,7 @@ import os
 import subprocess
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -124,13 +124,15 @@ def main() -> None:
     ap.add_argument("--cases", default=",".join(CASES))
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--limit", type=float, default=12.0, help="the last time if no t_p (s)")
+    ap.add_argument("--max_change", type=float, default=0.05,
+                    help="time.max_change of every run (the scenes' default is 0.02)")
     ap.add_argument("--sensitivity", action="store_true")
     ap.add_argument("--out", default="results/bench-fidelity")
     ap.add_argument("--set", action="append", default=[])
     args = ap.parse_args()
     out = Path(args.out)
     common = [f"time.limit={args.limit}", 'time.after_peeling="0.05 s"',
-              'time.fields_every="100 s"', *args.set]
+              f"time.max_change={args.max_change}", 'time.fields_every="100 s"', *args.set]
     jobs = []
     if args.sensitivity:
         for f in (0.8, 1.0, 1.25, 1.5, 2.0):
@@ -153,14 +155,25 @@ def main() -> None:
         row.update(meta)
         return row
 
-    with ThreadPoolExecutor(max_workers=args.jobs) as ex:
-        rows = list(ex.map(go, jobs))
     out.mkdir(parents=True, exist_ok=True)
     stem = "sensitivity" if args.sensitivity else "fidelity"
-    (out / f"{stem}.json").write_text(json.dumps(rows, indent=2, default=str))
-    lines = sensitivity_table(rows) if args.sensitivity else table(rows)
-    lines += ["", "The paper: " + "; ".join(f"{k}: {v}" for k, v in PAPER_VALUES.items())]
-    (out / f"{stem}.md").write_text("\n".join(lines) + "\n")
+    done: dict[int, dict] = {}
+
+    def write():
+        """The table so far (in the order of the jobs): nothing is lost if the bench stops."""
+        rows = [done[k] for k in sorted(done)]
+        (out / f"{stem}.json").write_text(json.dumps(rows, indent=2, default=str))
+        lines = sensitivity_table(rows) if args.sensitivity else table(rows)
+        lines += ["", f"Common settings: {' '.join(common)}",
+                  "The paper: " + "; ".join(f"{k}: {v}" for k, v in PAPER_VALUES.items())]
+        (out / f"{stem}.md").write_text("\n".join(lines) + "\n")
+        return lines
+
+    with ThreadPoolExecutor(max_workers=args.jobs) as ex:
+        futures = {ex.submit(go, job): k for k, job in enumerate(jobs)}
+        for f in as_completed(futures):
+            done[futures[f]] = f.result()
+            lines = write()
     print("\n".join(lines))
 
 

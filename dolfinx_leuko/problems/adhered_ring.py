@@ -158,9 +158,10 @@ def solve_adhered_ring(comm, material: ShellMaterial, area: float, setup: Adhesi
 def bond_profile(shell: Shell, setup: AdhesionSetup) -> dict:
     """Bond stretch ξ and force f = K_s ξ along the zone, the tension zones at both edges.
 
-    Returns σ, ξ, the bond force per bond (units B/R), the maximum bond force and the widths
-    of the tension (ξ > 0) zones at the trailing (σ < 0) and leading edges, and the bond
-    resultant.
+    Returns σ, the current position x, ξ, the bond force per bond (units B/R), the maximum
+    bond force and the reference widths of the tension (ξ > 0) zones at the trailing
+    (σ < 0) and leading edges, and the bond resultant. The peeling zone δ itself is
+    :func:`dolfinx_leuko.physics.peeling_zone.peeling_zone` (one rule for every scene).
     """
     from dolfinx_leuko.geometry.ring import position
 
@@ -187,7 +188,7 @@ def bond_profile(shell: Shell, setup: AdhesionSetup) -> dict:
                     return float(abs(ss[k - 1] + t * (ss[k] - ss[k - 1]) - ss[0]))
             return float(abs(ss[-1] - ss[0]))
 
-        out = {"sigma": s, "stretch": xi, "force": force, "tilt_deg": tilt,
+        out = {"sigma": s, "x": x, "stretch": xi, "force": force, "tilt_deg": tilt,
                "max_force": float(np.abs(force).max()),
                "tension_zone_trailing": zone(s, xi),
                "tension_zone_leading": zone(s[::-1], xi[::-1])}

@@ -28,6 +28,7 @@ from dolfinx_leuko.geometry.channel import ChannelSizes
 from dolfinx_leuko.io.tables import provenance, write_csv, write_json, write_resolved
 from dolfinx_leuko.params import ParameterError, quantity
 from dolfinx_leuko.physics.kinetics import equilibrium_bond_density
+from dolfinx_leuko.physics.peeling_zone import peeling_zone
 from dolfinx_leuko.problems.adhered_ring import AdhesionSetup, bond_profile, solve_adhered_ring
 from dolfinx_leuko.problems.exterior_flow import ExteriorFlow
 from dolfinx_leuko.problems.shell import ShellMaterial
@@ -187,7 +188,10 @@ def summarize(p, out: dict) -> dict:
     zone = 0.5 * setup.zone_length
     inz = np.abs(xs[:, 0]) <= zone + 1e-12
     Lc = float(np.ptp(xs[inz, 1]))
-    delta = bp["tension_zone_trailing"]
+    # δ by the one rule of every scene (along the wall, from the trailing end of the bonds)
+    ones = np.ones_like(bp["sigma"])
+    delta = peeling_zone(bp["sigma"], bp["x"][:, 0], bp["stretch"], ones,
+                         ones.astype(bool)).length
     xi = bp["stretch"]
     force = np.maximum(setup.bond_stiffness * xi, 0.0)
     tilt = float(np.sum(force * bp["tilt_deg"]) / max(np.sum(force), 1e-300))
