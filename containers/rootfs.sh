@@ -103,6 +103,61 @@ leuko_unshare() {
     fi
 }
 
+# The host folders to bind into the root filesystem $1 so that the paths $2... are seen inside
+# it at their own paths. Each argument that names an existing file or folder (or --opt=PATH)
+# counts; paths under /tmp, /proc, /sys and /dev are there anyway. For each, its folder (both
+# as written and with symbolic links followed) is shown through its shortest ancestor that
+# the root filesystem lacks or has empty, so that no folder of the environment is hidden;
+# /root and /home themselves only hold the shell's defaults there and may be covered.
+# Prints one folder a line, none inside another. A path in a folder of the environment's own
+# (a file directly in /etc or /usr, say) cannot be shown: with $1 = strict, one line on
+# stderr and status 2; with $1 = lenient it is left out (the command sees the environment's).
+leuko_binds() {
+    _bmode=$1
+    _broot=$2
+    shift 2
+    _bout=$(
+        for _barg in "$@"; do
+            for _bp in "$_barg" "${_barg#--*=}"; do
+                [ -e "$_bp" ] || continue
+                if [ -d "$_bp" ]; then _bd=$_bp; else _bd=$(dirname -- "$_bp"); fi
+                _blog=$(CDPATH='' cd -- "$_bd" 2>/dev/null && pwd -L) || continue
+                _bphy=$(CDPATH='' cd -- "$_bd" && pwd -P)
+                for _ba in "$_blog" "$_bphy"; do
+                    case $_ba in /tmp | /tmp/* | /proc | /proc/* | /sys | /sys/* | /dev | /dev/*) continue ;; esac
+                    _bpick="" _bpre="" _brest=${_ba#/}
+                    while [ -n "$_brest" ]; do
+                        _bpre="$_bpre/${_brest%%/*}"
+                        case $_brest in */*) _brest=${_brest#*/} ;; *) _brest="" ;; esac
+                        # never through a link of the root filesystem (it may point anywhere)
+                        [ -L "$_broot$_bpre" ] && break
+                        if [ ! -e "$_broot$_bpre" ] || { [ -d "$_broot$_bpre" ] &&
+                            [ -z "$(ls -A "$_broot$_bpre" 2>/dev/null)" ]; }; then
+                            _bpick=$_bpre
+                            break
+                        fi
+                    done
+                    if [ -z "$_bpick" ]; then
+                        case $_ba in /root | /home) _bpick=$_ba ;; esac
+                    fi
+                    if [ -z "$_bpick" ]; then
+                        [ "$_bmode" = strict ] || continue
+                        echo "leuko: error: $_bp: the environment has its own ${_bpre:-/}, so it cannot show this path there (use one in another folder)" >&2
+                        exit 2
+                    fi
+                    echo "$_bpick"
+                done
+            done
+        done
+    ) || return 2
+    [ -n "$_bout" ] || return 0
+    printf '%s\n' "$_bout" | LC_ALL=C sort -u | awk '{
+        n = split($0, c, "/"); p = ""; keep = 1
+        for (i = 2; i < n; i++) { p = p "/" c[i]; if (p in seen) keep = 0 }
+        if (keep) { seen[$0] = 1; print }
+    }'
+}
+
 _leuko_build_locked() {
     # Called with the lock held: nobody else is building, so leftovers are stale.
     _root=$(leuko_root)

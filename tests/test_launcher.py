@@ -4,10 +4,14 @@ The builder's logic (lock, atomic rename, checks) runs here against a fake mmdeb
 temporary cache folder, so nothing is downloaded and the real environment is not touched.
 """
 
+import json
 import os
 import shlex
+import shutil
 import signal
 import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -164,13 +168,193 @@ def test_not_root(cache):
 def test_unknown_subcommand():
     r = subprocess.run(["sh", str(REPO / "leuko"), "frobnicate"], capture_output=True, text=True)
     assert r.returncode == 2
-    one_line_error(r, "unknown command 'frobnicate'", "run", "test")
+    one_line_error(r, "leuko: error: unknown command 'frobnicate'", "run", "test", "params")
 
 
-def test_bad_np_is_refused():
-    r = subprocess.run(["sh", str(REPO / "leuko"), "run", "--np", "two"], capture_output=True,
+@pytest.mark.parametrize("np_", ["two", "abc", "0", "-1", "1.5"])
+def test_bad_np_is_refused_with_status_2(np_):
+    r = subprocess.run(["sh", str(REPO / "leuko"), "run", "--np", np_], capture_output=True,
                        text=True)
-    one_line_error(r, "--np must be a positive whole number", "'two'")
+    assert r.returncode == 2
+    one_line_error(r, f"leuko: error: --np '{np_}': expected a positive whole number of MPI "
+                      "ranks")
+
+
+def test_other_launcher_input_errors_have_status_2(tmp_path):
+    for args, words in ((["run", "--resume", str(tmp_path / "none")], "--resume"),
+                        (["run", "--out"], "--out needs a folder"),
+                        (["env", "frob"], "env frob: expected one of build, rebuild")):
+        r = subprocess.run(["sh", str(REPO / "leuko"), *args], capture_output=True, text=True)
+        assert r.returncode == 2, (args, r.stderr)
+        one_line_error(r, "leuko: error: ", words)
+
+
+def test_version_is_the_packages():
+    import dolfinx_leuko
+
+    r = subprocess.run(["sh", str(REPO / "leuko"), "--version"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == f"dolfinx_leuko {dolfinx_leuko.__version__}"
+    py = subprocess.run([sys.executable, "-m", "dolfinx_leuko", "--version"],
+                        capture_output=True, text=True, cwd=REPO)
+    assert py.stdout.strip() == r.stdout.strip()
+    pyproject = (REPO / "pyproject.toml").read_text()
+    assert f'version = "{dolfinx_leuko.__version__}"' in pyproject
+
+
+def test_params_is_the_python_params():
+    r = subprocess.run(["sh", str(REPO / "leuko"), "params"], capture_output=True, text=True)
+    py = subprocess.run([sys.executable, "-m", "dolfinx_leuko", "params"], capture_output=True,
+                        text=True, cwd=REPO)
+    assert r.returncode == 0 and py.returncode == 0, (r.stderr, py.stderr)
+    assert r.stdout == py.stdout
+    assert r.stdout.splitlines()[0].split()[:2] == ["cell_radius", "R_c"]
+
+
+def launcher_commands():
+    """The subcommands ./leuko help lists."""
+    text = subprocess.run(["sh", str(REPO / "leuko"), "help"], capture_output=True,
+                          text=True).stdout
+    lines = text.split("\n\n")[1].splitlines()
+    return {ln.split()[0] for ln in lines if ln.startswith("  ") and not ln.startswith("   ")}
+
+
+def test_entry_point_and_launcher_have_the_same_subcommands():
+    import tomllib
+
+    from dolfinx_leuko.cli import COMMANDS, build_parser
+
+    scripts = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts == {"leuko": "dolfinx_leuko.cli:main"}
+    listed = launcher_commands()
+    assert listed == set(COMMANDS) | {"--version"}
+    sub = build_parser()._subparsers._group_actions[0].choices
+    assert set(sub) == set(COMMANDS)
+    # and the launcher dispatches each of them (none is an unknown command)
+    for cmd in COMMANDS:
+        r = subprocess.run(["sh", "-c", f"sed -n '/^case $cmd in/,$p' {REPO / 'leuko'}"],
+                           capture_output=True, text=True)
+        assert any(cmd in ln.split(")")[0].replace("|", " ").split()
+                   for ln in r.stdout.splitlines() if ")" in ln), cmd
+
+
+def test_np_is_in_the_help_of_run():
+    r = subprocess.run(["sh", str(REPO / "leuko"), "run", "--help"], capture_output=True,
+                       text=True)
+    assert r.returncode == 0, r.stderr
+    assert "--np N" in r.stdout and "MPI ranks" in r.stdout
+
+
+def test_dry_run_creates_no_out_folder(tmp_path):
+    r = subprocess.run(["sh", str(REPO / "leuko"), "run", "--dry-run", "--out",
+                        str(tmp_path / "new")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["dry_run"] is True
+    assert not (tmp_path / "new").exists()
+
+
+def binds(root, *paths, mode="strict"):
+    """leuko_binds of containers/rootfs.sh against the root filesystem ``root``."""
+    env = dict(os.environ, LEUKO_ROOTFS_SOURCED="1")
+    script = (f". {shlex.quote(str(REPO / 'containers/rootfs.sh'))}; set +e; "
+              f'leuko_binds {mode} "$@"')
+    return subprocess.run(["sh", "-c", script, "sh", str(root), *map(str, paths)], env=env,
+                          capture_output=True, text=True)
+
+
+@pytest.fixture
+def outside():
+    """A folder outside /tmp, the repository and the current folder (under /var/tmp)."""
+    d = Path(tempfile.mkdtemp(prefix="leuko-test-", dir="/var/tmp"))
+    yield d
+    shutil.rmtree(d, ignore_errors=True)
+
+
+def test_the_folders_bound_for_given_paths(tmp_path, outside):
+    root = tmp_path / "root"
+    for d in ("etc", "usr/lib", "var/tmp", "var/lib/dpkg", "root", "home"):
+        (root / d).mkdir(parents=True)
+    (root / "etc" / "passwd").write_text("")
+    (root / "root" / ".bashrc").write_text("")
+    (root / "var/lib/dpkg/status").write_text("")
+    (outside / "a b").mkdir()
+    (outside / "a b" / "my.toml").write_text("")
+    r = binds(root, outside / "a b" / "my.toml", f"--out={outside}/a b", "no-such-file",
+              "/tmp", "/proc/self", "--set", "mesh.level=1")
+    assert r.returncode == 0, r.stderr
+    # /var/tmp is empty in the root filesystem: the whole of it, once; nothing for the others
+    assert r.stdout.splitlines() == ["/var/tmp"]
+    here = Path.cwd()
+    r = binds(root, here, "/root")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.splitlines() == sorted({"/" + here.parts[1], "/root"})
+    # a folder of the environment's own is not covered; a new one inside it is
+    r = binds(root, "/etc/os-release")
+    assert r.returncode == 2 and r.stdout == ""
+    one_line_error(r, "leuko: error: /etc/os-release: the environment has its own /etc")
+    assert binds(root, "/etc/os-release", mode="lenient").stdout == ""
+    link = outside / "link"
+    link.symlink_to("/var/lib")
+    r = binds(root, link)  # the link's folder and, through it, /var/lib: the environment's
+    assert r.returncode == 2 and "its own /var/lib" in r.stderr
+
+
+MOUNT = """#!/usr/bin/env python3
+# mount(8) for the tests (the environment has no util-linux mount): -t TYPE, --bind, --rbind
+import ctypes, os, sys
+a = sys.argv[1:]
+fstype, flags = None, 0
+if a[0] == "-t":
+    fstype, a = a[1], a[2:]
+elif a[0] in ("--bind", "--rbind"):
+    flags, a = 4096 | (16384 if a[0] == "--rbind" else 0), a[1:]
+libc = ctypes.CDLL(None, use_errno=True)
+if libc.mount(a[0].encode(), a[1].encode(), fstype and fstype.encode(), flags, None):
+    sys.exit(f"mount {a}: {os.strerror(ctypes.get_errno())}")
+"""
+
+
+def test_paths_anywhere_are_seen_in_the_root_filesystem(cache, outside):
+    """./leuko in its root filesystem (chroot) finds a scene in /var/tmp and writes there.
+
+    The root filesystem is this one bound again, with an empty /var/tmp over it: the scene
+    is seen only if the launcher binds its folder in.
+    """
+    tmp, env = cache
+    root = root_of(env)
+    root.mkdir(parents=True)
+    shim = tmp / "bin"
+    shim.mkdir()
+    (shim / "mount").write_text(MOUNT)
+    (shim / "mount").chmod(0o755)
+    env["PATH"] = f"{shim}:{env['PATH']}"
+    shutil.copy(REPO / "scenes" / "drag.toml", outside / "my.toml")
+    leuko = shlex.quote(str(REPO / "leuko"))
+    setup = (f"mount --bind / {root} && mount -t tmpfs tmpfs {root}/var/tmp && "
+             f"test ! -e {root}{outside} || exit 99; ")
+
+    def in_root(cmd, cwd=REPO):
+        return subprocess.run(["unshare", "--mount", "--propagation", "unchanged", "sh", "-c",
+                               setup + cmd], env=env, cwd=cwd, capture_output=True, text=True)
+
+    probe = in_root("true")
+    if probe.returncode != 0:
+        pytest.skip(f"no mounts here: {probe.stderr.strip()[:200]}")
+    r = in_root(f"sh {leuko} run {outside}/my.toml --dry-run")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["scene"]["source"] == f"{outside}/my.toml"
+    r = in_root(f"sh {leuko} report {outside} --out {outside}/report")
+    assert r.returncode == 0, r.stderr
+    assert (outside / "report" / "report.md").exists()
+    r = in_root(f"cd {outside} && sh {leuko} run my.toml --dry-run --out here")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["output_folder"] == "here"
+    r = in_root(f"sh {leuko} run /etc/os-release --dry-run")
+    assert r.returncode == 2
+    one_line_error(r, "leuko: error: /etc/os-release: the environment has its own /etc")
+    r = in_root(f"cd / && sh {leuko} run --dry-run")
+    assert r.returncode == 2
+    one_line_error(r, "leuko: error: the environment has its own /: run ./leuko from another")
 
 
 def test_python_in_the_environment():
