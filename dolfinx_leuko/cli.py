@@ -367,8 +367,8 @@ def main(argv: list[str] | None = None) -> int:
                    *_without_np(argv)]
             os.execvp("mpirun", cmd)
         if size is not None and size != np_:
-            return _err(f"--np {np_}: this command already runs on {size} MPI ranks "
-                        "(give --np or mpirun -n, not both)")
+            return _err(f"--np {np_}: this command already runs on {size} MPI "
+                        f"rank{'' if size == 1 else 's'} (give --np or mpirun -n, not both)")
     try:
         if args.command == "run":
             return cmd_run(args)
