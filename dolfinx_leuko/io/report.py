@@ -13,13 +13,21 @@ import csv
 import html
 import json
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from urllib.parse import quote
 
 import numpy as np
 
 TABLE1 = {"receptor_density": 3e10, "ligand_density": 3e10, "bending_stiffness": 1.15e-9,
           "cytoplasm_viscosity": 100.0, "transition_stiffness": 3.96}
+# A number against a range of the paper: "within" it, "close" if beyond an end by at most this
+# fraction of that end, else "differs".
+RANGE_TOLERANCE = 0.10
+LEGEND = (f"Verdicts: within: inside the paper's range; close: outside it by at most "
+          f"{100 * RANGE_TOLERANCE:g} % of the nearer end; agrees / partly / differs: the test "
+          "in brackets is met / met in part / not met.")
 
 
 @dataclass
@@ -77,7 +85,7 @@ class Run:
 
 @dataclass
 class Row:
-    """One statement of the paper."""
+    """One statement of the paper; ``criterion``: the test the verdict applied."""
 
     what: str
     paper: str
@@ -85,6 +93,29 @@ class Row:
     source: str = ""
     verdict: str = "—"
     notes: str = ""
+    criterion: str = ""
+
+    def judge(self, ok: bool, criterion: str, partly: bool = False) -> None:
+        """``agrees`` if ``ok``, else ``partly`` if ``partly``, else ``differs``."""
+        self.verdict = "agrees" if ok else "partly" if partly else "differs"
+        self.criterion = f"test: {criterion}"
+
+    def judge_range(self, values: list[float], lo: float, hi: float, unit: str = "",
+                    scale: float = 1.0, tol: float = RANGE_TOLERANCE) -> None:
+        """Every value against the paper's range [lo, hi]: within, close (``tol``), differs."""
+        if all(lo <= v <= hi for v in values):
+            self.verdict = "within"
+        elif all(lo * (1 - tol) <= v <= hi * (1 + tol) for v in values):
+            self.verdict = "close"
+        else:
+            self.verdict = "differs"
+        self.criterion = (f"test: inside {scale * lo:g}–{scale * hi:g}{unit}; close: at most "
+                          f"{100 * tol:g} % beyond an end, {scale * lo * (1 - tol):.4g}–"
+                          f"{scale * hi * (1 + tol):.4g}{unit}")
+
+    def cell(self) -> str:
+        """The verdict with its criterion."""
+        return f"{self.verdict} ({self.criterion})" if self.criterion else self.verdict
 
 
 @dataclass
@@ -151,7 +182,7 @@ def build_rows(c: Collection) -> list[Row]:
     if cand:
         v = cand[0].summary["initial_bond_density_cm2"]
         r.ours, r.source = f"{v:.4g} cm⁻²", cand[0].source()
-        r.verdict = "agrees" if abs(v - 1.3e10) / 1.3e10 < 0.05 else "differs"
+        r.judge(abs(v - 1.3e10) / 1.3e10 <= 0.05, "within 5 % of 1.3e10 cm⁻²")
     rows.append(r)
     # peak shear on the cell
     r = Row("peak shear stress on the cell τ_max/τ_w (t0)", "≈ 2.5")
@@ -160,7 +191,7 @@ def build_rows(c: Collection) -> list[Row]:
         v = [x.summary["peak_cell_shear_ratio"] for x in cand]
         r.ours = f"{min(v):.2f}–{max(v):.2f} ({len(v)} drag runs)"
         r.source = cand[0].source()
-        r.verdict = "agrees" if min(abs(np.array(v) - 2.5)) < 0.5 else "differs"
+        r.judge(min(abs(np.array(v) - 2.5)) <= 0.5, "some run within ± 0.5 of 2.5")
         r.notes = ("our rigid t0 cap protrudes further into the flow than the flattened "
                    "cells of the paper; an aspect-0.3 ellipse gives ≈ 1.9")
     rows.append(r)
@@ -174,7 +205,7 @@ def build_rows(c: Collection) -> list[Row]:
         r.ours = (f"{lo:.1f} (τ_w = {_tau(cand[0]):g}) – {hi:.1f} (τ_w = {_tau(cand[-1]):g}) "
                   f"dyn/cm² (max − min on the cell surface)")
         r.source = cand[0].source()
-        r.verdict = "agrees" if lo > 0.5 * 14 and hi < 2 * 45 else "differs"
+        r.judge(lo >= 0.5 * 14 and hi <= 2 * 45, "within a factor 2 of 14–45 dyn/cm²: 7–90")
     rows.append(r)
     # drag force range
     r = Row("drag force F_s on the adhered cell, τ_w = 3–9", "1.3–2.3e-5 dyn; F_s/τ_w falls "
@@ -192,7 +223,9 @@ def build_rows(c: Collection) -> list[Row]:
         r.notes = f"F_s/τ_w {'falls' if falls else 'does not fall'} with τ_w" if len(
             per) > 1 else ""
         r.source = cand[0].source()
-        r.verdict = "agrees" if all(0.5e-5 < v < 5e-5 for _, v in f) and falls else "partly"
+        in_range = all(0.5e-5 <= v <= 5e-5 for _, v in f)
+        r.judge(in_range and bool(falls), "every F_s in 0.5e-5–5e-5 dyn (the paper's within "
+                "a factor 2.6) and F_s/τ_w falling", partly=in_range or bool(falls))
     rows.append(r)
     # Goldman
     r = Row("2D ring drag against the 3D sphere (Goldman, Cox & Brenner)",
@@ -203,7 +236,7 @@ def build_rows(c: Collection) -> list[Row]:
                   for x in cand]
         r.ours = f"F_s(ring)/F(sphere) = {min(ratios):.2f}–{max(ratios):.2f}"
         r.source = cand[0].source()
-        r.verdict = "agrees" if max(ratios) < 1 else "differs"
+        r.judge(max(ratios) < 1, "the ratio below 1 in every run")
     rows.append(r)
     # Fig 7 minimum
     r = Row("F_s/τ_w against H_c/W_c (rigid cells, Fig 7)", "minimum near H_c/W_c ≈ 0.2")
@@ -225,7 +258,8 @@ def build_rows(c: Collection) -> list[Row]:
         if mins:
             r.ours = "minimum at H_c/W_c = " + ", ".join(f"{m:.2f} (D = {d})" for d, m in mins)
             r.source = f"`{folder}` (study.csv)"
-            r.verdict = "agrees" if all(0.1 <= m <= 0.35 for _, m in mins) else "differs"
+            r.judge(all(0.1 <= m <= 0.35 for _, m in mins), "every minimum at H_c/W_c "
+                    "0.1–0.35")
             break
     rows.append(r)
     # t_p at τ_w = 6
@@ -235,7 +269,7 @@ def build_rows(c: Collection) -> list[Row]:
     if cand:
         v = cand[0].summary["peeling_time_s"]
         r.ours, r.source = f"{v:.3f} s", cand[0].source()
-        r.verdict = "agrees" if abs(v - 3.8) / 3.8 < 0.25 else "differs"
+        r.judge(abs(v - 3.8) / 3.8 <= 0.25, "within 25 % of 3.8 s: 2.85–4.75 s")
         r.notes = ("the trailing-edge bonds are stretched by ≈ 13 nm at t0 (the bending "
                    "boundary layer, resolved at 20 nm), so they break at ≈ 3 K−0, and faster "
                    "as the edge weakens; t_p is then short against the cell's viscous time "
@@ -253,8 +287,10 @@ def build_rows(c: Collection) -> list[Row]:
             fmt = (lambda a: f"{100 * a:.1f} %") if "ratio" in key else (lambda a: f"{a:.1f}°")
             r.ours = ", ".join(f"{fmt(a)} (τ_w {_tau(x):g})" for a, x in zip(v, cand))
             r.source = cand[0].source()
-            r.verdict = ("agrees" if all(lo <= a <= hi for a in v) else
-                         "close" if all(0.8 * lo <= a <= 1.2 * hi for a in v) else "differs")
+            if "ratio" in key:
+                r.judge_range(v, lo, hi, " %", scale=100.0)
+            else:
+                r.judge_range(v, lo, hi, "°")
         rows.append(r)
     # trends over studies of adhesion runs
     r = Row("t_p against τ_w (3 → 6 → 9)", "falls")
@@ -265,7 +301,7 @@ def build_rows(c: Collection) -> list[Row]:
         tp = [next(x for x in cand if _tau(x) == t).summary["peeling_time_s"] for t in taus]
         r.ours = ", ".join(f"{v:.3f} s (τ_w {t:g})" for t, v in zip(taus, tp))
         r.source = cand[0].source()
-        r.verdict = "agrees" if all(b < a for a, b in zip(tp, tp[1:])) else "differs"
+        r.judge(all(b < a for a, b in zip(tp, tp[1:])), "t_p falls at every step of τ_w")
     rows.append(r)
     r = Row("contact length at t_p against τ_w", "grows")
     if len(taus) > 1:
@@ -278,7 +314,9 @@ def build_rows(c: Collection) -> list[Row]:
         r.source = sel[0].source()
         grows_w = all(b > a for a, b in zip(lw, lw[1:])) if None not in lw else False
         grows_b = all(b > a for a, b in zip(lb, lb[1:]))
-        r.verdict = "agrees" if grows_b else ("partly" if grows_w else "differs")
+        r.judge(grows_b, "the bonded length grows at every step of τ_w", partly=grows_w)
+        if not grows_b and grows_w:
+            r.criterion += "; partly: only the length touching the wall does"
         r.notes = ("the flow presses more membrane onto the wall at higher τ_w; it rests near "
                    "the bond length (wall repulsion reach 1.1 L_b) and bonds form under it"
                    if grows_b else "the membrane the flow presses onto the wall grows with "
@@ -292,8 +330,8 @@ def build_rows(c: Collection) -> list[Row]:
     if len(pairs) > 1:
         r.ours = ", ".join(f"{v:.3f} s (K_ts {k:g})" for k, v in pairs)
         r.source = "; ".join(x.source() for x in sel)
-        r.verdict = "agrees" if all(b[1] > a[1] for a, b in zip(pairs, pairs[1:])) else \
-            "differs"
+        r.judge(all(b[1] > a[1] for a, b in zip(pairs, pairs[1:])),
+                "t_p grows with K_ts at every step")
     rows.append(r)
     r = Row("t_p against the bending stiffness B", "deformable cells hold longer")
     sel = _unique([x for x in adh if x.is_table1("bending_stiffness")
@@ -303,8 +341,11 @@ def build_rows(c: Collection) -> list[Row]:
     if len(pairs) > 1:
         r.ours = ", ".join(f"{v:.3f} s (B {k:.3g})" for k, v in pairs)
         r.source = "; ".join(x.source() for x in sel)
-        r.verdict = ("agrees" if all(b[1] < a[1] for a, b in zip(pairs, pairs[1:])) else
-                     "partly" if pairs[0][1] == max(v for _, v in pairs) else "differs")
+        falls = all(b[1] < a[1] for a, b in zip(pairs, pairs[1:]))
+        softest = pairs[0][1] == max(v for _, v in pairs)
+        r.judge(falls, "t_p falls as B grows, at every step", partly=softest)
+        if not falls and softest:
+            r.criterion += "; partly: the smallest B holds longest"
     rows.append(r)
     r = Row("critical ligand density", "N_l ≈ 1e9 cm⁻²: below it the cell does not hold")
     sel = [x for x in c.runs if x.kind == "adhesion" and x.is_table1("ligand_density")
@@ -320,7 +361,8 @@ def build_rows(c: Collection) -> list[Row]:
         weak = [v[0] for k, v in held.items() if k <= 1.5e9 and v[0] is not None]
         strong = [v[0] for k, v in held.items() if k >= 1e10 and v[0] is not None]
         if weak and strong:
-            r.verdict = "agrees" if max(weak) < 0.01 and min(strong) > 0.1 else "differs"
+            r.judge(max(weak) < 0.01 and min(strong) > 0.1, "t_p < 0.01 s at N_l ≤ 1.5e9 "
+                    "and > 0.1 s at N_l ≥ 1e10 cm⁻²")
         r.notes = ("t_p → 0 (the trailing edge lets go at once) as N_l falls to a few 1e9 "
                    "cm⁻²")
         r.source = sel[0].source()
@@ -400,27 +442,31 @@ def write(out: Path, folders: list[Path]) -> Path:
         c.figures.insert(0, f6)
     md = ["# dolfinx_leuko against Dong et al. (1999)", "",
           f"{len(c.runs)} scene runs and {len(c.studies)} studies read from "
-          + ", ".join(f"`{f}`" for f in folders) + ".", "",
+          + ", ".join(f"`{f}`" for f in folders) + ".", "", LEGEND, "",
           "| statement | paper | ours | from | verdict | why we differ |",
           "|---|---|---|---|---|---|"]
     for r in rows:
-        md.append(f"| {r.what} | {r.paper} | {r.ours} | {r.source} | {r.verdict} | {r.notes} |")
+        md.append(f"| {r.what} | {r.paper} | {r.ours} | {r.source} | {r.cell()} | {r.notes} |")
     md += ["", "## Figures", ""]
-    for f in c.figures:
-        md.append(f"![{f.parent.name}]({f.resolve()})")
+    # the figures by their paths from the report's folder: the report moves with the runs
+    here = out.resolve()
+    links = [quote(Path(os.path.relpath(f.resolve(), here)).as_posix()) for f in c.figures]
+    for f, link in zip(c.figures, links):
+        md.append(f"![{f.parent.name}]({link})")
     (out / "report.md").write_text("\n".join(md) + "\n")
     cells = "".join(
         "<tr>" + "".join(f"<td>{html.escape(x)}</td>" for x in
-                         (r.what, r.paper, r.ours, r.source.replace("`", ""), r.verdict,
+                         (r.what, r.paper, r.ours, r.source.replace("`", ""), r.cell(),
                           r.notes)) + "</tr>" for r in rows)
-    figs = "".join(f'<figure><img src="{f.resolve()}" style="max-width:100%">'
+    figs = "".join(f'<figure><img src="{html.escape(link)}" style="max-width:100%">'
                    f"<figcaption>{html.escape(str(f))}</figcaption></figure>"
-                   for f in c.figures)
+                   for f, link in zip(c.figures, links))
     (out / "report.html").write_text(
         "<!doctype html><meta charset='utf-8'><title>dolfinx_leuko report</title>"
         "<style>body{font-family:sans-serif;max-width:1200px;margin:auto}td,th{border:1px "
         "solid #ccc;padding:4px;vertical-align:top}table{border-collapse:collapse}</style>"
-        "<h1>dolfinx_leuko against Dong et al. (1999)</h1><table><tr><th>statement</th>"
+        "<h1>dolfinx_leuko against Dong et al. (1999)</h1>"
+        f"<p>{html.escape(LEGEND)}</p><table><tr><th>statement</th>"
         "<th>paper</th><th>ours</th><th>from</th><th>verdict</th><th>why we differ</th></tr>"
         + cells + "</table><h2>Figures</h2>" + figs)
     return out / "report.md"
