@@ -186,7 +186,10 @@ def cmd_params(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    ap = Parser(prog="leuko", description=__doc__.splitlines()[0], allow_abbrev=False)
+    ap = Parser(prog="leuko", allow_abbrev=False,
+                description="dolfinx_leuko: a leukocyte adhering to the vessel wall in shear "
+                            "flow (Dong et al. 1999). ./leuko COMMAND runs the same commands "
+                            "in the environment it builds.")
     ap.add_argument("--version", action="version", version=VERSION)
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND",
                             parser_class=Parser)
