@@ -99,16 +99,19 @@ def test_paper_load_carries_the_fluid_resultant(bonded_ring, mode):
         kp, km = bonds.rates(xi)
     finally:
         bonds.kinetic_load = None
-    assert z.length > 0 and in_d.any() and beyond.any()
+    comm = bonds.shell.comm
+    assert z.length > 0 and comm.allreduce(int(in_d.sum())) > 0
+    assert comm.allreduce(int(beyond.sum())) > 0
     xk = _kinetic_stretch(bonds, p, km)  # cm
     N_cgs = bonds.N.x.array / R**2
     if mode == "paper_shared":  # one stretch for all of them: K_s ξ_δ ∫_δ N dS × w
-        assert np.ptp(xk[in_d]) < 1e-12 * xk[in_d].max()
-        carried = p.bond_stiffness * xk[in_d].mean() * _integral_over_zone(
+        v = np.concatenate(comm.allgather(xk[in_d]))
+        assert np.ptp(v) < 1e-12 * v.max()
+        carried = p.bond_stiffness * v.mean() * _integral_over_zone(
             bonds, z, N_cgs, np.full_like(N_cgs, R)) * w
     else:  # the local profile scaled by one factor c: c K_s ∫_δ N ξ dS × w
         keep = in_d & (xi * R > 1e-9)
-        ratio = xk[keep] / (xi[keep] * R)
+        ratio = np.concatenate(comm.allgather(xk[keep] / (xi[keep] * R)))
         assert np.ptp(ratio) < 1e-7 * ratio.max()
         carried = ratio.mean() * p.bond_stiffness * _integral_over_zone(
             bonds, z, N_cgs, np.maximum(xi, 0.0) * R * R) * w
