@@ -16,6 +16,8 @@ and the comparison with the paper".
   "in the region beyond the δ zone, K+ and K− were assumed to be constant and equal to K+0
   and K−0"). Default: ``"local"`` with the local load, ``"rest"`` with the paper's.
 - ``load_factor``: the δ-zone load F_b times this factor (paper closures only; 1).
+- ``zone_fraction``: for the kinetics, δ as this fraction of L_c instead of the rule of
+  :mod:`dolfinx_leuko.physics.peeling_zone` (the zero of the bond stretch); default none.
 - ``start``: ``"equilibrium"`` (default: t0 is the elastic equilibrium of the ring bonded
   over L_c0 under the flow) or ``"circle"`` (the ring bonded over L_c0 with no flow, the
   flow applied at t0 = 0+: "an undeformed cell shape was assumed to be a circular ring that
@@ -46,6 +48,7 @@ class ModelOptions(BaseModel):
     kinetic_load: Literal["local", "paper_shared", "paper_profile"] = "local"
     beyond_zone: Literal["local", "rest"] | None = None
     load_factor: float = Field(1.0, gt=0.0, le=10.0)
+    zone_fraction: float | None = Field(None, gt=0.0, le=0.5)
     start: Literal["equilibrium", "circle"] = "equilibrium"
 
     @property
@@ -62,7 +65,7 @@ class ModelOptions(BaseModel):
     def is_default(self) -> bool:
         """Every option at this code's own closure."""
         return not self.paper_load and not self.rest_beyond and self.load_factor == 1.0 \
-            and self.start == "equilibrium"
+            and self.start == "equilibrium" and self.zone_fraction is None
 
 
 @dataclass
@@ -122,7 +125,8 @@ class KineticLoad:
         """δ of the current state and the gathered profile it was found on."""
         prof = gathered_profile(bonds, xi)
         s, x, xg, N = prof
-        return peeling_zone(s, x, xg, N, contact_run(s, N > bonds.N_c)), prof
+        return peeling_zone(s, x, xg, N, contact_run(s, N > bonds.N_c),
+                            self.options.zone_fraction), prof
 
     def stretch(self, bonds, xi: np.ndarray) -> np.ndarray:
         """ξ_k at this rank's dofs: the true ξ, or the closure's in and beyond δ."""

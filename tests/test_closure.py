@@ -30,6 +30,9 @@ def test_peeling_zone_is_mesh_independent():
         assert z.bonds == pytest.approx(n_exact, rel=1e-13)
         m1 = (0.045 - 0.5) + (0.027 + 1.0) / 6.0  # ∫ σ (1 + σ/2) dσ
         assert z.centre == pytest.approx(2.0 * m1 / n_exact + 0.1, rel=1e-12)
+        # the alternative rule: δ a fixed fraction of the contact length (here 4 × 0.1)
+        zf = peeling_zone(s, x, xi, N, np.ones_like(s, dtype=bool), fraction=0.1)
+        assert zf.length == pytest.approx(0.4, abs=1e-13)
 
 
 def test_peeling_zone_edge_cases():

@@ -79,19 +79,25 @@ def _integral(s, f, a, b, g=None):
 
 
 def peeling_zone(s: np.ndarray, x: np.ndarray, xi: np.ndarray, N: np.ndarray,
-                 bonded: np.ndarray) -> PeelingZone | None:
+                 bonded: np.ndarray, fraction: float | None = None) -> PeelingZone | None:
     """δ of a profile (σ sorted, one entry per material point); None if nothing is bonded.
 
     Args:
         s: σ; x: current x of the membrane; xi: bond stretch; N: bond density;
         bonded: the bonded contact (a contiguous run of points).
+        fraction: instead of the zero of ξ, δ as this fraction of the contact length L_c
+            (a sensitivity study of the rule; the paper gives δ/L_c ≈ 2-4 %, Fig 9a).
     """
     idx = np.flatnonzero(bonded)
     if not len(idx):
         return None
     k0, k1 = int(idx[0]), int(idx[-1])
     end = float(s[k1])
-    if xi[k0] <= 0:
+    if fraction is not None:
+        target = x[k0] + fraction * (x[k1] - x[k0])
+        xs = np.maximum.accumulate(x[k0:k1 + 1])  # x increases along the contact
+        end = float(np.interp(target, xs, s[k0:k1 + 1]))
+    elif xi[k0] <= 0:
         end = float(s[k0])
     else:
         for k in range(k0 + 1, k1 + 1):
