@@ -9,8 +9,9 @@ Each case is the default scene (Table 1) with the ``[model]`` options of the cas
 seconds when t_p is not reached), as its own process, ``--jobs`` at a time. The table gives
 t_p, β = (H_c/W_c)_tp/(H_c/W_c)_t0, the balance angle θ_b = atan(F_v/F_s) of the δ-zone
 bond force and the geometric tilt, δ/L_c, L_c and F_s at t0 and t_p, beside the paper's values.
-``--sensitivity``: under ``scenes/paper.toml`` at τ_w = 6, t_p against the δ-zone load
-factor and against N_l over Table 1's 2-5e10 cm⁻².
+``--sensitivity``: at τ_w = 6, under ``scenes/paper.toml``, t_p against what the paper leaves
+unstated (the δ-zone load factor, δ's rule, L_c0, N_l over Table 1's 2-5e10 cm⁻²), and the
+trends of Figs 10 (μ_c, B) and 11a (N_l from 1e9 to 1e11 cm⁻²) under both closures.
 Writes ``DIR/fidelity.json`` and ``DIR/fidelity.md`` (``sensitivity.*`` with
 ``--sensitivity``); each run keeps its folder under ``DIR/runs/``.
 """
@@ -39,6 +40,18 @@ CASES = {
     "circle": (DEFAULT, ["model.start=circle"]),
     "circle+paper_shared": (DEFAULT, ["model.start=circle", "model.kinetic_load=paper_shared"]),
     "paper.toml": (PAPER, []),
+}
+# the unstated quantities (paper closure) and the trends of Figs 10 and 11a (both closures)
+SENSITIVITY = {
+    "paper": [("model.load_factor", (0.8, 1.25, 1.5)),
+              ("model.zone_fraction", (0.03,)),
+              ("parameters.initial_contact_length", ("3 um",)),
+              ("parameters.ligand_density", (1e9, 3e9, 2e10, 5e10, 1e11)),
+              ("parameters.cytoplasm_viscosity", (30.0, 300.0)),
+              ("parameters.bending_stiffness", (0.5e-9, 3e-9))],
+    "local": [("parameters.ligand_density", (1e9, 3e9, 1e11)),
+              ("parameters.cytoplasm_viscosity", (30.0, 300.0)),
+              ("parameters.bending_stiffness", (0.5e-9, 3e-9))],
 }
 PAPER_VALUES = {  # the paper's statements (text, Figs 4, 6, 9, 11)
     "peeling_time_s": {6.0: "3.8"},
@@ -107,13 +120,18 @@ def table(rows: list[dict]) -> list[str]:
 
 
 def sensitivity_table(rows: list[dict]) -> list[str]:
-    lines = ["| varied | value | t_p (s) | β | θ_b t_p (°) | δ/L_c t_p (%) | ended |",
-             "|---" * 7 + "|"]
+    lines = ["| closure | varied | value | t_p (s) | β | θ_b t_p (°) | δ/L_c t0 / t_p (%) | "
+             "L_c t0 / t_p (µm) | H_c/W_c t0 / t_p | ended |", "|---" * 10 + "|"]
     for r in rows:
-        lines.append(f"| {r['varied']} | {r['value']} | {fmt(r.get('peeling_time_s'), '.3f')} "
+        lines.append(f"| {r['closure']} | {r['varied']} | {r['value']} | "
+                     f"{fmt(r.get('peeling_time_s'), '.3f')} "
                      f"| {fmt(r.get('shape_change_ratio'), '.3f')} | "
                      f"{fmt(r.get('bond_force_angle_deg_tp'), '.1f')} | "
+                     f"{pct(r.get('peeling_zone_ratio_t0'))} / "
                      f"{pct(r.get('peeling_zone_ratio_tp'))} | "
+                     f"{fmt(r.get('contact_length_t0_um'), '.2f')} / "
+                     f"{fmt(r.get('contact_length_tp_um'), '.2f')} | "
+                     f"{fmt(r.get('shape_ratio_t0'), '.3f')} / {fmt(r.get('shape_ratio_tp'), '.3f')} | "
                      f"{(r.get('stopped') or 'at t_p')[:60]} |")
     return lines
 
@@ -127,6 +145,7 @@ def main() -> None:
     ap.add_argument("--max_change", type=float, default=0.05,
                     help="time.max_change of every run (the scenes' default is 0.02)")
     ap.add_argument("--sensitivity", action="store_true")
+    ap.add_argument("--closures", default="paper,local", help="with --sensitivity")
     ap.add_argument("--out", default="results/bench-fidelity")
     ap.add_argument("--set", action="append", default=[])
     args = ap.parse_args()
@@ -135,12 +154,12 @@ def main() -> None:
               f"time.max_change={args.max_change}", 'time.fields_every="100 s"', *args.set]
     jobs = []
     if args.sensitivity:
-        for f in (0.8, 1.0, 1.25, 1.5, 2.0):
-            jobs.append(({"varied": "model.load_factor", "value": f}, PAPER,
-                         [*common, f"model.load_factor={f}"]))
-        for nl in (2e10, 5e10):
-            jobs.append(({"varied": "parameters.ligand_density", "value": nl}, PAPER,
-                         [*common, f"parameters.ligand_density={nl}"]))
+        for closure in args.closures.split(","):
+            scene = PAPER if closure == "paper" else DEFAULT
+            for key, values in SENSITIVITY[closure]:
+                for v in values:
+                    jobs.append(({"closure": closure, "varied": key, "value": v}, scene,
+                                 [*common, f"{key}={v}"]))
     else:
         for tau in (float(v) for v in args.taus.split(",")):
             for name in args.cases.split(","):
@@ -151,7 +170,8 @@ def main() -> None:
     def go(job):
         meta, scene, sets = job
         label = "-".join(f"{v}" for v in meta.values()).replace("+", "_")
-        row = run_case(meta.get("case", label), scene, sets, out / "runs" / label)
+        row = run_case(meta.get("case", label), scene, sets,
+                       out / "runs" / label.replace(" ", "").replace("/", "_"))
         row.update(meta)
         return row
 
