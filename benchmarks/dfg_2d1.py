@@ -5,7 +5,8 @@ the gmsh meshes of ``meshes/dfg_2d1.geo`` at several levels, P2/P1 and P3/P2, be
 problem solved by FreeFEM++ (``benchmarks/dfg_2d1.edp``, P2/P1) in the same run. Writes a table
 (dofs, c_D, c_L, Δp, errors, wall time split into meshing / compile / assembly / solve, medians
 of ``--repeat`` runs), a work-precision plot (c_D error against wall time) and, with ``--json``,
-the machine-readable results. Reference values: DESIGN.md §5.
+the machine-readable results. Reference values: Schäfer & Turek (1996), c_D = 5.57953523384,
+c_L = 0.010618948146, Δp = 0.11752016697.
 
     ./leuko bench dfg-2d1 [--levels 0 1 2 3 4] [--degrees 2 3] [--repeat 3] [--json FILE]
 """

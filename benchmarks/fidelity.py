@@ -43,13 +43,12 @@ CASES = {
 }
 # the unstated quantities (paper closure) and the trends of Figs 10 and 11a (both closures)
 SENSITIVITY = {
-    "paper": [("model.load_factor", (0.8, 1.25, 1.5)),
-              ("model.zone_fraction", (0.03,)),
+    "paper": [("model.load_factor", (0.8, 1.25)),
               ("parameters.initial_contact_length", ("3 um",)),
-              ("parameters.ligand_density", (1e9, 3e9, 2e10, 5e10, 1e11)),
+              ("parameters.ligand_density", (1e9, 1e10, 1e11)),
               ("parameters.cytoplasm_viscosity", (30.0, 300.0)),
               ("parameters.bending_stiffness", (0.5e-9, 3e-9))],
-    "local": [("parameters.ligand_density", (1e9, 3e9, 1e11)),
+    "local": [("parameters.ligand_density", (1e9, 1e10, 1e11)),
               ("parameters.cytoplasm_viscosity", (30.0, 300.0)),
               ("parameters.bending_stiffness", (0.5e-9, 3e-9))],
 }
@@ -146,6 +145,8 @@ def main() -> None:
                     help="time.max_change of every run (the scenes' default is 0.02)")
     ap.add_argument("--sensitivity", action="store_true")
     ap.add_argument("--closures", default="paper,local", help="with --sensitivity")
+    ap.add_argument("--skip", default="", help="with --sensitivity: ';'-separated key=value "
+                    "pairs not to run (e.g. measured already)")
     ap.add_argument("--out", default="results/bench-fidelity")
     ap.add_argument("--set", action="append", default=[])
     args = ap.parse_args()
@@ -158,6 +159,8 @@ def main() -> None:
             scene = PAPER if closure == "paper" else DEFAULT
             for key, values in SENSITIVITY[closure]:
                 for v in values:
+                    if f"{closure}:{key}={v}" in args.skip.split(";"):
+                        continue
                     jobs.append(({"closure": closure, "varied": key, "value": v}, scene,
                                  [*common, f"{key}={v}"]))
     else:

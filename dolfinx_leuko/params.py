@@ -1,4 +1,4 @@
-"""Model parameters: name, unit, default with its source, validated range (DESIGN.md §3).
+"""Model parameters: name, unit, default with its source, validated range (docs/model.md §1).
 
 Every interface speaks the paper's CGS units (cm, s, g, dyn, P, erg). A scene may give a
 number (read in the parameter's CGS unit) or a string with units, e.g. ``"4 um"``,
@@ -78,7 +78,7 @@ REGISTRY: dict[str, Parameter] = {
            "paper uses 3, 6, 9", low_open=True),
         _P("initial_contact_length", "L_c0", "cm", 2.0e-4, 0.0, 8.0e-4,
            "chosen: about 2 um, the t0 contact of Figs 1(a) and 4(a)"),
-        _P("area_rule", "", "", "volume/width", source="DESIGN.md §2.3",
+        _P("area_rule", "", "", "volume/width", source="paper: V = area × width = 4πR_c³/3 (docs/model.md §8)",
            choices=("volume/width", "circle")),
     ]
 }
@@ -186,7 +186,7 @@ class Parameters:
 
     @property
     def reference_area(self) -> float:
-        """Enclosed area the ring conserves, cm² (DESIGN.md §2.3).
+        """Enclosed area the ring conserves, cm² (docs/model.md §8).
 
         ``volume/width``: A0 = (4/3) π R_c³ / w (the paper's V = area × w);
         ``circle``: A0 = π R_c².

@@ -28,7 +28,7 @@ class SceneError(ValueError):
 class Scene(BaseModel):
     """The structure of a scene file; the tables beyond ``parameters`` belong to the kind.
 
-    ``[parameters]`` (DESIGN.md §3), ``[shape]`` (the cell's shape), ``[mesh]`` (resolution:
+    ``[parameters]`` (docs/model.md §1), ``[shape]`` (the cell's shape), ``[mesh]`` (resolution:
     ``level`` ...), ``[load]`` (prescribed loads), ``[solver]``, ``[time]``, ``[output]``,
     ``[model]`` (the modelling closures: the paper's or this code's, see docs/model.md).
     """

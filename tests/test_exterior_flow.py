@@ -87,7 +87,7 @@ def test_couette_torque_needs_the_symmetric_form():
     """Rotating inner cylinder: T = 4π μ ω r1² r2² / (r2² − r1²) (= 16.755 for 1, 2).
 
     Where the boundary moves, only the symmetric form gives the true traction; the
-    Laplacian form's torque is wrong (DESIGN.md §2.2: 10.47 instead of 16.76).
+    Laplacian form's torque is wrong (10.47 instead of 16.76, checked with an independent FE code).
     """
     comm = MPI.COMM_WORLD
     m = annulus(comm)
@@ -180,7 +180,7 @@ def cap_flow(comm, level=1, h_cut_um=0.04, lc_um=2.0):
 def test_cap_drag_converged_and_insensitive_to_the_wedge_cut():
     """F_s on the Table 1 cap (L_c = 2 µm, D = 30 µm): volume vs surface method, mesh
     convergence, insensitivity to h_cut, and an independent prototype's value
-    F_s/(τ_w w) = 64.8909 µm (DESIGN.md §4) = 16.2227 in units of R_c."""
+    F_s/(τ_w w) = 64.8909 µm = 16.2227 in units of R_c."""
     comm = MPI.COMM_WORLD
     r1, _ = cap_flow(comm, level=1)
     r2, _ = cap_flow(comm, level=2)

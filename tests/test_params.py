@@ -57,7 +57,7 @@ def test_every_default_in_its_range():
 
 
 def test_reference_area_rule():
-    """Volume/width: A0 = 4 pi R^3 / (3 w) = 44.68 um^2 (DESIGN 2.3); circle: pi R^2."""
+    """Volume/width: A0 = 4 pi R^3 / (3 w) = 44.68 um^2 (docs/model.md §8); circle: pi R^2."""
     p = make_parameters()
     assert p.reference_area * 1e8 == pytest.approx(44.68, abs=5e-3)
     c = p.replace(area_rule="circle")

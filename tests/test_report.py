@@ -129,3 +129,24 @@ def test_figure_paths_are_relative_to_the_report(tmp_path):
         from urllib.parse import unquote
 
         assert (tmp_path / "moved" / "reports" / "r1" / unquote(src)).exists(), src
+
+
+def test_report_has_one_table_per_closure(tmp_path):
+    """Runs of this code's closure and of the paper's are judged apart: each closure's table
+    holds only its own t_p, and the balance angle and β are judged against the paper."""
+    _run(tmp_path / "runs" / "local", 6.0, 0.64)
+    _run(tmp_path / "runs" / "paper", 6.0, 6.3)
+    f = tmp_path / "runs" / "paper" / "summary.json"
+    s = json.loads(f.read_text())
+    s.update(model={"start": "circle", "kinetic_load": "paper_profile"},
+             bond_force_angle_deg_tp=52.0, shape_change_ratio=0.81)
+    f.write_text(json.dumps(s))
+    md = write(tmp_path / "rep", [tmp_path / "runs"]).read_text()
+    local, paper = md.split("## Closure: paper")
+    assert "## Closure: this code's" in local
+    assert "start circle" in paper.splitlines()[0] and "kinetic_load paper_profile" in paper
+    assert "0.640 s" in _row(local, "peeling time t_p") and "6.3" not in _row(local, "peeling")
+    assert "6.300 s" in _row(paper, "peeling time t_p")
+    assert _verdict(_row(paper, "bond force angle")).startswith("within")
+    assert _verdict(_row(paper, "shape change β")).startswith("within")
+    assert "no run here speaks to it" in _row(local, "shape change β")

@@ -1,6 +1,6 @@
 """Outputs of the adhesion scene: history CSV, fields (VTX), checkpoints, summary, plots.
 
-- ``history.csv``: one row per step (the diagnostics of DESIGN.md §2.6), appended and flushed
+- ``history.csv``: one row per step (the diagnostics of docs/model.md §7.4), appended and flushed
   as the run goes, so a stopped run keeps its history.
 - ``fields/``: VTX (ParaView: open the ``.bp`` folders) of the exterior flow and of the
   interior flow, and CSV of the shape and N_b(S), every ``fields_every`` seconds, at t_p and
@@ -113,7 +113,8 @@ class Writer:
         ``xs``: the shell's shape (rank 0). A picture is not worth a run: any failure is one
         line on rank 0.
         """
-        name = "tp" if label == "tp" else "t0" if abs(sim.t) < 1e-12 and label != "end" else None
+        first = self.field_count == 1  # the first fields of the run: t0
+        name = "tp" if label == "tp" else "t0" if first and label != "end" else None
         if name is None:
             return
         try:
@@ -168,7 +169,7 @@ class Writer:
 
     # -- the end ----------------------------------------------------------------------------
     def summary(self, sim, stopped: str, wall: float, p) -> dict:
-        """The summary entries (DESIGN.md §2.6 and the scene's contract)."""
+        """The summary entries (docs/model.md §7.4 and the scene's contract)."""
         rows = self.comm.bcast(self.rows, root=0)
         first = rows[0]
 

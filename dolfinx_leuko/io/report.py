@@ -25,6 +25,7 @@ TABLE1 = {"receptor_density": 3e10, "ligand_density": 3e10, "bending_stiffness":
 # A number against a range of the paper: "within" it, "close" if beyond an end by at most this
 # fraction of that end, else "differs".
 RANGE_TOLERANCE = 0.10
+LOCAL = "this code's"  # the closure of the default [model] options
 LEGEND = (f"Verdicts: within: inside the paper's range; close: outside it by at most "
           f"{100 * RANGE_TOLERANCE:g} % of the nearer end; agrees / partly / differs: the test "
           "in brackets is met / met in part / not met.")
@@ -71,6 +72,24 @@ class Run:
         prov = self.summary.get("provenance", {})
         commit = str(prov.get("commit", "?"))[:10] + ("+" if prov.get("dirty") else "")
         return f"`{self.path}` (scene.toml, commit {commit})"
+
+    @property
+    def closure(self) -> str:
+        """The modelling closure of an adhesion run (``[model]``): ``"this code's"`` for the
+        defaults, else the options that differ (e.g. ``paper: start circle, kinetic_load
+        paper_profile``)."""
+        from dolfinx_leuko.closure import ModelOptions
+
+        m = self.summary.get("model") or {}
+        try:
+            opts = ModelOptions.model_validate(m)
+        except ValueError:
+            return "unknown"
+        if opts.is_default:
+            return LOCAL
+        ref = ModelOptions().model_dump()
+        return "paper: " + ", ".join(f"{k} {v}" for k, v in opts.model_dump().items()
+                                     if v != ref[k])
 
     def is_table1(self, *except_keys: str) -> bool:
         """Whether the run has Table 1's values (but ``except_keys``) and the paper's t0.
@@ -146,6 +165,16 @@ class Collection:
                 Path(top).rglob("plot_*.png")) + sorted(Path(top).rglob("histories.png"))
         return c
 
+    def closures(self) -> list[str]:
+        """The closures of the adhesion runs (this code's first); [this code's] if none."""
+        found = {r.closure for r in self.runs if r.kind == "adhesion"}
+        return [LOCAL] + sorted(found - {LOCAL}) if LOCAL in found or not found else sorted(found)
+
+    def with_closure(self, closure: str) -> Collection:
+        """The same runs with only the adhesion runs of one closure (the others as they are)."""
+        keep = [r for r in self.runs if r.kind != "adhesion" or r.closure == closure]
+        return Collection(keep, self.studies, self.figures)
+
     def of(self, kind: str) -> list[Run]:
         """The runs of a kind that did not stop early."""
         return [r for r in self.runs if r.kind == kind and not r.summary.get("stopped")]
@@ -172,7 +201,7 @@ def _unique(runs: list[Run], key) -> list[Run]:
 
 
 def build_rows(c: Collection) -> list[Row]:
-    """The paper's statements (DESIGN.md §5) with our numbers."""
+    """The paper's statements with our numbers (one table per closure)."""
     rows = []
     adh = c.of("adhesion")
     drag = c.of("drag")
@@ -270,15 +299,19 @@ def build_rows(c: Collection) -> list[Row]:
         v = cand[0].summary["peeling_time_s"]
         r.ours, r.source = f"{v:.3f} s", cand[0].source()
         r.judge(abs(v - 3.8) / 3.8 <= 0.25, "within 25 % of 3.8 s: 2.85–4.75 s")
-        r.notes = ("the trailing-edge bonds are stretched by ≈ 13 nm at t0 (the bending "
-                   "boundary layer, resolved at 20 nm), so they break at ≈ 3 K−0, and faster "
-                   "as the edge weakens; t_p is then short against the cell's viscous time "
-                   "μ_c R³/B = 5.6 s, so the cell barely deforms before t_p")
+        if cand[0].closure == LOCAL:
+            r.notes = ("the trailing-edge bonds are stretched by ≈ 13 nm at t0 (the bending "
+                       "boundary layer, resolved at 20 nm), so they break at ≈ 3 K−0, and "
+                       "faster as the edge weakens; t_p is then short against the cell's "
+                       "viscous time μ_c R³/B = 5.6 s, so the cell barely deforms before t_p "
+                       "(docs/model.md, closures)")
     rows.append(r)
     # δ/L_c and tilt
     for what, paper, key, lo, hi in (
             ("peeling zone δ/L_c", "2–4 %", "peeling_zone_ratio_tp", 0.02, 0.04),
-            ("mean bond tilt θ", "45.5–65°", "bond_tilt_deg_tp", 45.5, 65.0)):
+            ("mean bond tilt θ (geometric)", "45.5–65°", "bond_tilt_deg_tp", 45.5, 65.0),
+            ("bond force angle θ_b = atan(F_v/F_s) (the paper's balance)", "45.5–65°",
+             "bond_force_angle_deg_tp", 45.5, 65.0)):
         r = Row(f"{what} at t_p, τ_w = 3–9", paper)
         cand = _unique([x for x in adh if x.is_table1() and 2.9 <= _tau(x) <= 9.1
                         and x.summary.get(key) is not None], _tau)
@@ -292,6 +325,14 @@ def build_rows(c: Collection) -> list[Row]:
             else:
                 r.judge_range(v, lo, hi, "°")
         rows.append(r)
+    r = Row("shape change β = (H_c/W_c)_tp/(H_c/W_c)_t0, τ_w = 6", "≈ 0.8 (Figs 4a, 11)")
+    cand = [x for x in adh if x.is_table1() and abs(_tau(x) - 6) < 1e-9
+            and x.summary.get("shape_change_ratio") is not None]
+    if cand:
+        v = cand[0].summary["shape_change_ratio"]
+        r.ours, r.source = f"{v:.3f}", cand[0].source()
+        r.judge_range([v], 0.7, 0.9)
+    rows.append(r)
     # trends over studies of adhesion runs
     r = Row("t_p against τ_w (3 → 6 → 9)", "falls")
     cand = _unique([x for x in adh if x.is_table1() and x.summary.get("peeling_time_s")],
@@ -435,29 +476,38 @@ def fig6(c: Collection, out: Path) -> Path | None:
 def write(out: Path, folders: list[Path]) -> Path:
     """Write report.md and report.html; returns the Markdown path."""
     c = Collection.scan(folders)
-    rows = build_rows(c)
+    # one table per modelling closure of the adhesion runs (this code's, the paper's)
+    tables = [(k, build_rows(c.with_closure(k))) for k in c.closures()]
     out.mkdir(parents=True, exist_ok=True)
     f6 = fig6(c, out)
     if f6 is not None:
         c.figures.insert(0, f6)
     md = ["# dolfinx_leuko against Dong et al. (1999)", "",
           f"{len(c.runs)} scene runs and {len(c.studies)} studies read from "
-          + ", ".join(f"`{f}`" for f in folders) + ".", "", LEGEND, "",
-          "| statement | paper | ours | from | verdict | why we differ |",
-          "|---|---|---|---|---|---|"]
-    for r in rows:
-        md.append(f"| {r.what} | {r.paper} | {r.ours} | {r.source} | {r.cell()} | {r.notes} |")
-    md += ["", "## Figures", ""]
+          + ", ".join(f"`{f}`" for f in folders) + ".", "", LEGEND, ""]
+    for closure, rows in tables:
+        md += [f"## Closure: {closure}", "",
+               "| statement | paper | ours | from | verdict | why we differ |",
+               "|---|---|---|---|---|---|"]
+        for r in rows:
+            md.append(f"| {r.what} | {r.paper} | {r.ours} | {r.source} | {r.cell()} | "
+                      f"{r.notes} |")
+        md.append("")
+    md += ["## Figures", ""]
     # the figures by their paths from the report's folder: the report moves with the runs
     here = out.resolve()
     links = [quote(Path(os.path.relpath(f.resolve(), here)).as_posix()) for f in c.figures]
     for f, link in zip(c.figures, links):
         md.append(f"![{f.parent.name}]({link})")
     (out / "report.md").write_text("\n".join(md) + "\n")
+    head = ("<tr><th>statement</th><th>paper</th><th>ours</th><th>from</th><th>verdict</th>"
+            "<th>why we differ</th></tr>")
     cells = "".join(
-        "<tr>" + "".join(f"<td>{html.escape(x)}</td>" for x in
-                         (r.what, r.paper, r.ours, r.source.replace("`", ""), r.cell(),
-                          r.notes)) + "</tr>" for r in rows)
+        f"<h2>Closure: {html.escape(closure)}</h2><table>{head}" + "".join(
+            "<tr>" + "".join(f"<td>{html.escape(x)}</td>" for x in
+                             (r.what, r.paper, r.ours, r.source.replace("`", ""), r.cell(),
+                              r.notes)) + "</tr>" for r in rows) + "</table>"
+        for closure, rows in tables)
     figs = "".join(f'<figure><img src="{html.escape(link)}" style="max-width:100%">'
                    f"<figcaption>{html.escape(str(f))}</figcaption></figure>"
                    for f, link in zip(c.figures, links))
@@ -466,7 +516,5 @@ def write(out: Path, folders: list[Path]) -> Path:
         "<style>body{font-family:sans-serif;max-width:1200px;margin:auto}td,th{border:1px "
         "solid #ccc;padding:4px;vertical-align:top}table{border-collapse:collapse}</style>"
         "<h1>dolfinx_leuko against Dong et al. (1999)</h1>"
-        f"<p>{html.escape(LEGEND)}</p><table><tr><th>statement</th>"
-        "<th>paper</th><th>ours</th><th>from</th><th>verdict</th><th>why we differ</th></tr>"
-        + cells + "</table><h2>Figures</h2>" + figs)
+        f"<p>{html.escape(LEGEND)}</p>" + cells + "<h2>Figures</h2>" + figs)
     return out / "report.md"

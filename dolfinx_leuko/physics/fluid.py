@@ -1,6 +1,6 @@
 """Incompressible viscous flow in UFL (eqs 14-15): stresses and weak forms.
 
-Two viscous forms (DESIGN.md §2.2):
+Two viscous forms (docs/model.md §2.3):
 
 - ``"laplacian"``: μ ∇u : ∇v. On boundaries at rest with no slip it gives the same traction
   as the symmetric form, and it makes the do-nothing outlet exact for Poiseuille flow: the

@@ -1,4 +1,4 @@
-"""Stokes flow of the cytoplasm inside the cell (DESIGN.md §2.4), driven by the membrane.
+"""Stokes flow of the cytoplasm inside the cell (docs/model.md §4), driven by the membrane.
 
 The cell interior is meshed by gmsh from the shell's current shape (a closed spline through
 its nodes, order-2 cells), the velocity of the membrane is the Dirichlet datum on the whole

@@ -1,6 +1,6 @@
 """The interior Stokes flow condensed onto the membrane: its Dirichlet-to-Neumann operator D.
 
-The cytoplasm (viscosity μ_c, Re ~ 1e-8: Stokes, DESIGN.md §2.4) fills the cell. For a
+The cytoplasm (viscosity μ_c, Re ~ 1e-8: Stokes, docs/model.md §4) fills the cell. For a
 membrane velocity v_b at the boundary velocity dofs, the interior Stokes problem
 
     −div σ = 0,  div u = 0 in Ω,    u = v_b on Γ,    σ = 2μ_c ε(u) − p I,

@@ -1,4 +1,4 @@
-"""The ``adhesion`` scene: from the t0 equilibrium through t_p into peeling (DESIGN.md §2.6).
+"""The ``adhesion`` scene: from the t0 equilibrium through t_p into peeling (docs/model.md §7).
 
 1. t0 (:mod:`dolfinx_leuko.scenes.equilibrium`): the ring adhered over L_c0 with N_b0, in
    elastic equilibrium under the exterior flow (the paper's t0). With ``time.onset_from`` =
@@ -11,7 +11,7 @@
      condensed interior operator (:mod:`dolfinx_leuko.interior_coupling`), the interior mesh
      moved by ALE to the shape at the start of the step and remeshed when its quality drops;
    - the exterior flow recomputed when the shape has moved by more than ``flow_tol`` since
-     the last flow solve (its traction lagged, DESIGN.md §2.7);
+     the last flow solve (its traction lagged, docs/model.md §7.2);
    - the diagnostics of §2.6 appended to ``history.csv``, a checkpoint every
      ``checkpoint_every`` steps.
    Δt grows by at most 1.5× a step and is limited by the change of N_b (``max_change`` of
@@ -262,8 +262,45 @@ class Adhesion:
         s, N = self.bonds.profile()
         return float(np.interp(self.zone0, s, N))
 
-    def advance(self) -> dict:
-        """One accepted step (Δt cut on failure); returns the step's solver info."""
+    def _solve_step(self, context: str, ramp: bool):
+        """The shell and cytoplasm over the step: one Newton solve, or with ``ramp`` the fluid
+        load ramped in by continuation within the step (1e-4 of it, ×3 after each success,
+        the geometric mean on failure), as when the flow is applied to the bonded circle:
+        rest-length springs resist a lateral load only by tilting, a stiffness that is nil
+        at zero load. The last solve is the step under the full load either way."""
+        shell = self.shell
+        if not ramp:
+            return shell.solve(context=context, max_it=25, atol=NEWTON_ATOL)
+        names = ("traction_n", "traction_t", "fluid_force")
+        full = [shell.fields[n].x.array.copy() for n in names]
+        done, scale = 0.0, 1e-4
+        try:
+            while True:
+                target = min(1.0, scale)
+                snap = shell.snapshot()
+                for n, a in zip(names, full):
+                    shell.fields[n].x.array[:] = target * a
+                try:
+                    res = shell.solve(context=f"{context}, flow ramp {target:.3g}", max_it=25,
+                                      atol=NEWTON_ATOL)
+                except SolverError:
+                    shell.restore(snap)
+                    scale = math.sqrt(max(done, 1e-8) * target)
+                    if scale - done < 1e-9:
+                        raise
+                    continue
+                done = target
+                if done >= 1.0:
+                    return res
+                scale = min(1.0, 3.0 * target)
+        finally:
+            for n, a in zip(names, full):
+                shell.fields[n].x.array[:] = a
+
+    def advance(self, ramp: bool = False) -> dict:
+        """One accepted step (Δt cut on failure); returns the step's solver info.
+
+        ``ramp``: the fluid load ramped in within the step (:meth:`_solve_step`)."""
         bonds, shell = self.bonds, self.shell
         tab, r = self.tab, self.r
         if self.N_edge_prev is None:
@@ -289,9 +326,8 @@ class Adhesion:
             bonds.form_under_membrane(N_old)
             c2 = time.perf_counter()
             try:
-                res = shell.solve(context=f"adhesion step {self.step + 1}, t = "
-                                          f"{self.t + dt:.6g} s, dt = {dt:.3g} s", max_it=25,
-                                  atol=NEWTON_ATOL)
+                res = self._solve_step(f"adhesion step {self.step + 1}, t = "
+                                       f"{self.t + dt:.6g} s, dt = {dt:.3g} s", ramp)
                 x_new = self._shape()
                 move = float(np.abs(x_new - x_old).max())
                 if move > 2.0 * r["shape_tol"] / self.R and dt > 1e-9:
@@ -523,8 +559,13 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
                   flush=True)
     else:
         if model.start == "circle":
-            sim.start_flow()  # t0 = 0+: the flow acts on the bonded circle
-        writer.record(diagnostics(sim, {}), sim)
+            # t0 = 0+: the flow acts on the bonded circle; the bonds balance it only once the
+            # cell has moved (rigidly: the cytoplasm resists deformation, not rigid motion),
+            # so the t0 state is the end of the first step (a few ms)
+            sim.start_flow()
+            writer.record(diagnostics(sim, sim.advance(ramp=True)), sim)
+        else:
+            writer.record(diagnostics(sim, {}), sim)
         sim.start_flow()
     stopped = ""
     # under mpirun stdout is a pseudo-terminal even when redirected: lines, not a bar

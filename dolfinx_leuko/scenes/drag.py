@@ -197,7 +197,7 @@ def run(scene: Scene, out: Path, comm) -> dict:
         "parameters": p.values,
         "provenance": provenance(),
         "notes": "lift_force_dyn depends on the absolute pressure level: the flat contact "
-                 "patch under the cell is not wetted (DESIGN.md 2.2)",
+                 "patch under the cell is not wetted (docs/model.md §2.5)",
     }
     out.mkdir(parents=True, exist_ok=True) if comm.rank == 0 else None
     wt, ct = res.wall_table, res.cell_table

@@ -1,4 +1,4 @@
-"""The ``equilibrium`` scene: the t0 state of DESIGN.md §2.6.
+"""The ``equilibrium`` scene: the t0 state (docs/model.md §7.1).
 
 The ring adhered by bonds at N_b0 over the initial contact length L_c0, in elastic
 equilibrium under the exterior flow.
