@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import os
 import time
 from pathlib import Path
@@ -246,6 +247,38 @@ def read_checkpoint(folder: Path, comm) -> dict:
         else:
             out[k] = v
     return out
+
+
+def finished(resume: Path, st: dict, r: dict, comm) -> dict | None:
+    """The summary of the run in ``resume`` if it has nothing left to compute, else None.
+
+    Finished: its summary.json names no stop reason and belongs to the checkpoint (the same
+    end time), and the checkpoint is at the end this scene asks for (``time.end``, or
+    t_p + ``after_peeling`` within ``time.limit``), or the cell came off the wall.
+    """
+    summary = None
+    if comm.rank == 0:
+        f = Path(resume) / "summary.json"
+        try:
+            summary = json.loads(f.read_text())
+        except (OSError, ValueError):
+            summary = None
+    summary = comm.bcast(summary, root=0)
+    if not summary or summary.get("stopped") or summary.get("end_time_s") is None:
+        return None
+    t = float(st["t"])
+    if abs(float(summary["end_time_s"]) - t) > 1e-12 * max(1.0, abs(t)):
+        return None  # the summary of an earlier part: the checkpoint went further
+    if summary.get("detachment_time_s") is not None:
+        return summary
+    t_p = st.get("t_p")
+    if r["end"] is not None:
+        end = r["end"]
+    elif t_p is not None:
+        end = min(float(t_p) + r["after_peeling"], r["limit"] or math.inf)
+    else:
+        return None
+    return summary if t >= end - 1e-12 else None
 
 
 def progress(comm, tty: bool):

@@ -520,13 +520,30 @@ def diagnostics(sim: Adhesion, extra: dict) -> dict:
 
 
 def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
-    """Run an adhesion scene (from t0, or from the checkpoint in ``resume``)."""
+    """Run an adhesion scene (from t0, or from the checkpoint in ``resume``).
+
+    A ``resume`` of a run that is already finished
+    (:func:`dolfinx_leuko.io.adhesion_output.finished`) prints one line, writes nothing and
+    returns the summary on disk.
+    """
     wall0 = time.perf_counter()
     tab = _tables(scene)
     p = scene.physical()
     r = _resolve(tab, p)
     out_dir = Path(out_dir)
     rank0 = comm.rank == 0
+    st = None
+    if resume is not None:
+        # before anything expensive: the checkpoint (its ranks checked), a finished run
+        st = out_io.read_checkpoint(Path(resume), comm)
+        done = out_io.finished(Path(resume), st, r, comm)
+        if done is not None:
+            if rank0:
+                tp = done.get("peeling_time_s")
+                print(f"leuko: the run in {resume} is complete (t = {float(st['t']):.6g} s, "
+                      f"its end; t_p = {'-' if tp is None else f'{tp:.6g} s'}): nothing to "
+                      f"do, nothing written", flush=True)
+            return done
     if rank0:
         out_dir.mkdir(parents=True, exist_ok=True)
         if resume is None:  # the scene as given, for --resume
@@ -550,7 +567,6 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
         raise SceneError(msg[:2000]) from None
     writer = out_io.Writer(out_dir, sim, comm, fields_every=r["fields_every"])
     if resume is not None:
-        st = out_io.read_checkpoint(Path(resume), comm)
         sim.start_flow()  # the flow after an onset; its state is then overwritten
         sim.restore(st)
         writer.resume(st)

@@ -1,0 +1,68 @@
+"""Resuming adhesion runs: a finished run is left as it is; a resumed run's plots are those of
+the run that was not stopped."""
+
+import hashlib
+import subprocess
+import sys
+from pathlib import Path
+
+from mpi4py import MPI
+
+import pytest
+
+SCENE = ('kind = "adhesion"\nname = "r"\n[shape]\ncontact_length = "1.5 um"\n'
+         '[mesh]\nedge = "40 nm"\nmargin = "0.3 um"\n'
+         '[time]\nfirst_step = "0.01 s"\nend = "0.02 s"\nfields_every = "0.01 s"\n')
+
+pytestmark = pytest.mark.skipif(MPI.COMM_WORLD.size > 1, reason="serial (runs subprocesses)")
+
+
+def leuko(cwd, *args):
+    """``python -m dolfinx_leuko run ARGS`` in ``cwd``; its stdout."""
+    r = subprocess.run([sys.executable, "-m", "dolfinx_leuko", "run", *args],
+                       capture_output=True, text=True, cwd=cwd)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return r.stdout
+
+
+def checksums(folder: Path) -> dict:
+    """Every file below ``folder``: its SHA-256 and modification time."""
+    return {str(f.relative_to(folder)): (hashlib.sha256(f.read_bytes()).hexdigest(),
+                                         f.stat().st_mtime_ns)
+            for f in sorted(folder.rglob("*")) if f.is_file()}
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    """A short scene run to its end (time.end = 0.02 s)."""
+    tmp = tmp_path_factory.mktemp("resume")
+    (tmp / "s.toml").write_text(SCENE)
+    leuko(tmp, "s.toml", "--out", "full")
+    return tmp
+
+
+def test_resume_of_a_finished_run_changes_nothing(finished):
+    """--resume on a run that reached its end: one line saying so, no file touched."""
+    import json
+
+    full = finished / "full"
+    summary = json.loads((full / "summary.json").read_text())
+    assert not summary["stopped"] and summary["end_time_s"] >= 0.02 - 1e-12
+    before = checksums(full)
+    out = leuko(finished, "--resume", "full")
+    lines = out.strip().splitlines()
+    assert len(lines) == 1, out
+    assert "complete" in lines[0] and "nothing" in lines[0]
+    assert checksums(full) == before
+    # a later end is not finished: asking for it would go on (checked without running it)
+    from dolfinx_leuko.io.adhesion_output import finished as is_finished
+    from dolfinx_leuko.io.adhesion_output import read_checkpoint
+    from dolfinx_leuko.scene import load_scene
+    from dolfinx_leuko.scenes import adhesion as A
+
+    st = read_checkpoint(full, MPI.COMM_SELF)
+    for sets, done in (([], True), (['time.end="0.05 s"'], False)):
+        sc = load_scene(full / "scene_input.toml", sets)
+        tab = A._tables(sc)
+        r = A._resolve(tab, sc.physical())
+        assert (is_finished(full, st, r, MPI.COMM_SELF) is not None) is done, sets
