@@ -66,3 +66,47 @@ def test_resume_of_a_finished_run_changes_nothing(finished):
         tab = A._tables(sc)
         r = A._resolve(tab, sc.physical())
         assert (is_finished(full, st, r, MPI.COMM_SELF) is not None) is done, sets
+
+
+def test_resumed_plots_are_those_of_the_whole_run(tmp_path, monkeypatch):
+    """Stopped after 2 steps and resumed to the same end: shapes.png and peeling_zone.png
+    draw the same states with the same labels as the run that was not stopped (t0 = 0 s, not
+    the time of the restart), and the pictures are the same."""
+    import numpy as np
+    from matplotlib.image import imread
+
+    from dolfinx_leuko import scenes
+    from dolfinx_leuko.io import adhesion_plots
+    from dolfinx_leuko.scene import load_scene
+
+    drawn = []
+    plot_all = adhesion_plots.plot_all
+
+    def spy(*args):
+        drawn.append(plot_all(*args))
+        return drawn[-1]
+
+    monkeypatch.setattr(adhesion_plots, "plot_all", spy)
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "s.toml").write_text(SCENE)
+    comm = MPI.COMM_SELF
+    scenes.run(load_scene(tmp_path / "s.toml"), tmp_path / "full", comm)
+    stopped = scenes.run(load_scene(tmp_path / "s.toml", ["time.max_steps=2"]),
+                         tmp_path / "part", comm)
+    assert stopped["stopped"].startswith("stopped after time.max_steps = 2")
+    part = tmp_path / "part"
+    resumed = scenes.run(load_scene(part / "scene_input.toml", ["time.max_steps=5000"]), part,
+                         comm, resume=part)
+    assert not resumed["stopped"] and resumed["steps"] > 2
+    full, _, again = drawn
+    labels = [c["label"] for c in full["shapes.png"]]
+    assert labels[0] == "t0 = 0 s" and len(labels) == 3
+    for fig in ("shapes.png", "peeling_zone.png"):
+        assert [c["label"] for c in again[fig]] == [c["label"] for c in full[fig]], fig
+        for a, b in zip(full[fig], again[fig]):
+            assert b["t"] == pytest.approx(a["t"], rel=1e-9, abs=1e-12)
+            for k in ("x", "y"):
+                assert np.allclose(b[k], a[k], rtol=1e-7, atol=1e-9), (fig, a["label"], k)
+        ia, ib = imread(tmp_path / "full" / fig), imread(part / fig)
+        assert ia.shape == ib.shape
+        assert np.mean(np.abs(ia - ib).max(axis=-1) > 0.1) < 1e-3, fig

@@ -9,7 +9,8 @@
   cell at t0 and t_p, the membrane and streamlines (:mod:`dolfinx_leuko.io.renders`).
 - ``checkpoint/``: one ``.npz`` per rank (the shell's unknowns and fields, bonds, anchors,
   the interior mesh, the clock), written atomically; ``./leuko run --resume DIR`` continues
-  from it on the same number of ranks.
+  from it on the same number of ranks. ``checkpoint/snapshots/``: the shapes and bond
+  profiles the plots may draw (a resumed run draws them from the whole run).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ class Writer:
         self.field_count = 0
         self._csv = None
         self._tp_written = False
+        self._snapshot_steps: list[int] = []  # the step of each snapshot
 
     # -- every step -------------------------------------------------------------------------
     def record(self, diag: dict, sim) -> None:
@@ -52,13 +54,53 @@ class Writer:
                 self._csv[1].writeheader()
             self._csv[1].writerow(diag)
             self._csv[0].flush()
-            self.snapshots.append((sim.t, shape, gap))
+            self._snapshot(sim.step, sim.t, shape, gap, sim.t_p)
         if sim.t >= self.next_fields - 1e-12:
             self.fields(sim, f"t{sim.t:.4f}")
             self.next_fields = sim.t + self.fields_every
         if sim.t_p is not None and not self._tp_written:
             self.fields(sim, "tp")
             self._tp_written = True
+
+    # -- the states the plots are drawn from ------------------------------------------------
+    def _snapshot(self, step: int, t: float, shape, gap, t_p) -> None:
+        """Keep a step's shape and bond profile (rank 0), in memory and in
+        ``checkpoint/snapshots/`` (a resumed run draws its plots from the whole run); only
+        the states a plot may still draw are kept (:func:`plotted_states`)."""
+        d = self.out / SNAPSHOTS
+        d.mkdir(parents=True, exist_ok=True)
+        tmp = d / f".step_{step:06d}.tmp.npz"
+        np.savez(tmp, t=t, step=step, shape=shape, gap=np.vstack(gap))
+        os.replace(tmp, d / f"step_{step:06d}.npz")
+        self.snapshots.append((t, shape, gap))
+        self._snapshot_steps.append(step)
+        keep = plotted_states([s[0] for s in self.snapshots], t_p)
+        self.snapshots = [self.snapshots[k] for k in keep]
+        self._snapshot_steps = [self._snapshot_steps[k] for k in keep]
+
+    def _prune_snapshots(self) -> None:
+        """Delete the snapshot files no plot will draw (at a checkpoint: a run resumed from
+        it finds every state it may draw, whatever end it is given)."""
+        keep = set(self._snapshot_steps)
+        for f in (self.out / SNAPSHOTS).glob("step_*.npz"):
+            if int(f.stem.split("_")[1]) not in keep:
+                f.unlink(missing_ok=True)
+
+    def _load_snapshots(self, step: int, t_p) -> None:
+        """The snapshots of the run up to its checkpoint at ``step`` (later ones deleted)."""
+        self.snapshots, self._snapshot_steps = [], []
+        for f in sorted((self.out / SNAPSHOTS).glob("step_*.npz")):
+            k = int(f.stem.split("_")[1])
+            if k > step:
+                f.unlink(missing_ok=True)
+                continue
+            with np.load(f) as z:
+                gap = z["gap"]
+                self.snapshots.append((float(z["t"]), z["shape"], tuple(gap)))
+            self._snapshot_steps.append(k)
+        keep = plotted_states([s[0] for s in self.snapshots], t_p)
+        self.snapshots = [self.snapshots[k] for k in keep]
+        self._snapshot_steps = [self._snapshot_steps[k] for k in keep]
 
     @staticmethod
     def _bond_gap(sim) -> tuple[np.ndarray, ...]:
@@ -146,6 +188,7 @@ class Writer:
         os.replace(tmp, path)
         self.comm.barrier()
         if self.comm.rank == 0:
+            self._prune_snapshots()
             (d / "info.json").write_text(json.dumps(
                 {"ranks": self.comm.size, "t_s": sim.t, "step": sim.step,
                  "written": time.strftime("%Y-%m-%d %H:%M:%S")}, indent=2))
@@ -155,6 +198,8 @@ class Writer:
         self.next_fields = float(st["next_fields"])
         self.field_count = int(st["field_count"])
         self._tp_written = bool(st["tp_written"])
+        if self.comm.rank == 0:
+            self._load_snapshots(int(st["step"]), st["t_p"])
         if self.comm.rank == 0 and (self.out / "history.csv").exists():
             with open(self.out / "history.csv") as f:
                 rows = [r for r in csv.DictReader(f)]
@@ -217,11 +262,40 @@ class Writer:
             "wall_time_s": wall,
         }
 
-    def plots(self) -> None:
-        """Fig 4a-like shapes, Fig 9-like time courses, Fig 8-like peeling-zone profiles."""
+    def plots(self) -> dict:
+        """Fig 4a-like shapes, Fig 9-like time courses, Fig 8-like peeling-zone profiles
+        (rank 0); returns what each figure drew (:func:`adhesion_plots.plot_all`)."""
         from dolfinx_leuko.io.adhesion_plots import plot_all
 
-        plot_all(self.out, self.rows, self.snapshots, self.sim)
+        return plot_all(self.out, self.rows, self.snapshots, self.sim)
+
+
+SNAPSHOTS = Path("checkpoint") / "snapshots"
+
+
+def plotted_states(times: list[float], t_p: float | None) -> list[int]:
+    """The indices of the states (at ``times``, increasing, the last one now) that a plot of
+    the whole run may still draw: the plots draw the states nearest to t0, t_p/2, t_p and the
+    end (t0, end/2 and the end without t_p; :mod:`dolfinx_leuko.io.adhesion_plots`).
+
+    Without t_p yet, t_p and the end are later than now, so a state before t/2 other than the
+    last one is farther from t_p/2 (or end/2) than that one; with t_p, the nearest states to
+    t_p/2 and t_p are known, later ones are farther.
+    """
+    n = len(times)
+    if n <= 2:
+        return list(range(n))
+    ts = np.asarray(times, dtype=float)
+    keep = {0, n - 1}
+    if t_p is None:
+        half = 0.5 * ts[-1]
+        below = np.flatnonzero(ts <= half)
+        if below.size:
+            keep.add(int(below[-1]))
+        keep.update(int(k) for k in np.flatnonzero(ts > half))
+    else:
+        keep.update(int(np.argmin(np.abs(ts - q))) for q in (0.5 * t_p, t_p))
+    return sorted(keep)
 
 
 def read_checkpoint(folder: Path, comm) -> dict:

@@ -20,15 +20,21 @@ def _nearest(snapshots, t):
     return snapshots[k]
 
 
-def plot_all(out: Path, rows: list[dict], snapshots: list, sim) -> None:
-    """Write shapes.png, history.png and peeling_zone.png."""
+def plot_all(out: Path, rows: list[dict], snapshots: list, sim) -> dict:
+    """Write shapes.png, history.png and peeling_zone.png.
+
+    ``rows``: the history of the whole run; ``snapshots``: (t, shape, (σ, N_b, y, x)) of the
+    states to draw from (at least the first and the last). Returns, per figure, the curves
+    drawn: {"shapes.png": [{"label", "t", "x", "y"}, ...], "peeling_zone.png": [...]}.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    if not rows:
-        return
+    drawn: dict[str, list[dict]] = {"shapes.png": [], "peeling_zone.png": []}
+    if not rows or not snapshots:
+        return drawn
     R_um = sim.R * 1e4
     tp = sim.t_p
     times = _times(rows, tp)
@@ -37,7 +43,10 @@ def plot_all(out: Path, rows: list[dict], snapshots: list, sim) -> None:
     for (label, t), c in zip(times, ("C0", "C1", "C3", "k")):
         tt, xs, _ = _nearest(snapshots, t)
         xc = np.vstack([xs, xs[:1]])
-        ax.plot(xc[:, 1] * R_um, xc[:, 2] * R_um, color=c, lw=1.0, label=f"{label} = {tt:.3g} s")
+        lab = f"{label} = {tt:.3g} s"
+        ax.plot(xc[:, 1] * R_um, xc[:, 2] * R_um, color=c, lw=1.0, label=lab)
+        drawn["shapes.png"].append({"label": lab, "t": tt, "x": xc[:, 1] * R_um,
+                                    "y": xc[:, 2] * R_um})
     ax.axhline(0.0, color="0.4")
     ax.set_aspect("equal")
     ax.set_xlabel("x (µm)  (flow →)")
@@ -82,7 +91,10 @@ def plot_all(out: Path, rows: list[dict], snapshots: list, sim) -> None:
         # the lower membrane near the trailing edge P_c (within 5 L_b of the wall)
         near = np.flatnonzero((x > x0 - 0.15) & (x < x0 + 0.3) & (y < 5 * L_b))
         near = near[np.argsort(x[near], kind="stable")]
-        axs[0].plot((x[near] - x0) * R_um, y[near] / L_b, color=c, label=f"{label} = {tt:.3g} s")
+        lab = f"{label} = {tt:.3g} s"
+        axs[0].plot((x[near] - x0) * R_um, y[near] / L_b, color=c, label=lab)
+        drawn["peeling_zone.png"].append({"label": lab, "t": tt, "x": (x[near] - x0) * R_um,
+                                          "y": y[near] / L_b, "N": N[near] / nb0})
         axs[1].semilogy((x[near] - x0) * R_um, np.maximum(N[near] / nb0, 1e-6), color=c)
     axs[0].set_ylabel("Y / L_b")
     axs[1].set_ylabel("N_b / N_b0")
@@ -94,3 +106,4 @@ def plot_all(out: Path, rows: list[dict], snapshots: list, sim) -> None:
     fig.tight_layout()
     fig.savefig(out / "peeling_zone.png", dpi=120)
     plt.close(fig)
+    return drawn
