@@ -143,3 +143,33 @@ def test_step_limiter():
     dt = kin.limit_step(np.array([nb0]), 1.0, kp, km, NR, NL, 0.05, nb0)
     dN = abs(kin.step_exact(nb0, dt, kp, km, NR, NL) - nb0)
     assert 0 < dt < 1.0 and dN <= 0.05 * nb0 * 1.0001
+
+
+def test_cluster_critical_stretch_separates_holding_from_rupture():
+    """A cluster under a fixed force holds below Bell's critical load and ruptures above it:
+    eq 7 integrated by the exact step at ξ = ξ0 N_b0/N settles at 0.98 ξ_c and falls below
+    N_bc at 1.02 ξ_c (Table 1)."""
+    from dolfinx_leuko.params import make_parameters
+
+    p = make_parameters({})
+    law = kin.rate_law_of(p)
+    n0 = kin.equilibrium_bond_density(p.on_rate, p.off_rate, p.receptor_density,
+                                      p.ligand_density)
+    xc = kin.cluster_critical_stretch(law, p.receptor_density, p.ligand_density, n0)
+    assert 0.5e-7 < xc < 2e-7  # about a nanometre for Table 1
+
+    def final(xi0, t_end=400.0):
+        N, t = n0, 0.0
+        while t < t_end and N > 1e-4 * n0:
+            xi = xi0 * n0 / N
+            kp, km = law.on_rate(xi), law.off_rate(xi)
+            # at most 2 % of N per step, but no step below 1e-6 s: the exact step is stable
+            # for any step, and the last bonds go at an off-rate near e^700 K−0
+            dt = min(max(0.02 / max(abs(kin.rate(N, kp, km, p.receptor_density,
+                                                 p.ligand_density)) / N, 1e-12), 1e-6), 1.0)
+            N = float(kin.step_exact(N, dt, kp, km, p.receptor_density, p.ligand_density))
+            t += dt
+        return N
+
+    assert final(0.98 * xc) > 0.3 * n0
+    assert final(1.02 * xc) < 1e-4 * n0

@@ -195,3 +195,31 @@ def limit_step(N, dt, kp, km, Nr, Nl, max_change: float, scale: float) -> float:
     if rmax <= 0.0:
         return dt
     return min(dt, max_change * scale / rmax)
+
+
+def cluster_critical_stretch(law: RateLaw, receptors: float, ligands: float,
+                             initial: float, tol: float = 1e-6) -> float:
+    """Bell's critical load of a bond cluster, as the stretch per bond at N_b0 (cm).
+
+    A cluster of N bonds sharing a fixed force F: each is stretched ξ = ξ0 N_b0/N, with
+    ξ0 = F/(K_s N_b0) the stretch the load gives at N_b0. Eq 7 at that stretch,
+    dN/dt = K+(ξ)(N_l − N)(N_r − N) − K−(ξ) N, has a stable root in (0, N_b0] (the cluster
+    holds) only while ξ0 is below the value returned; above it N falls to 0 in a finite time
+    (the cluster ruptures). Found by bisection on ξ0 with the right-hand side sampled on a
+    logarithmic grid of N from 1e-6 N_b0 to N_b0.
+    """
+    N = initial * np.logspace(-6, 0, 4000)
+
+    def holds(xi0):
+        xi = xi0 * initial / N
+        with np.errstate(over="ignore", invalid="ignore"):
+            r = rate(N, law.on_rate(xi), law.off_rate(xi), receptors, ligands)
+        return bool(np.any(r >= 0.0))
+
+    lo, hi = 0.0, 1e-7
+    while holds(hi):
+        lo, hi = hi, 2.0 * hi
+    while hi - lo > tol * hi:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if holds(mid) else (lo, mid)
+    return 0.5 * (lo + hi)
