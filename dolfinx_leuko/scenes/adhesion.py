@@ -72,6 +72,8 @@ from dolfinx_leuko.solvers import SolverError
 # cell is ~1 in these units). The coupled term's large entries (D/Δt) set a round-off floor
 # near 1e-11 that the default 1e-11 would not always reach.
 NEWTON_ATOL = 1e-9
+# The circle start: the fraction of the fluid load applied elastically at 0+ to tilt the bonds
+PRELOAD = 1e-3
 DEBUG = bool(os.environ.get("LEUKO_DEBUG"))
 
 
@@ -262,6 +264,33 @@ class Adhesion:
         s, N = self.bonds.profile()
         return float(np.interp(self.zone0, s, N))
 
+    def _tilt_bonds(self, fraction: float) -> None:
+        """The ring's elastic response to ``fraction`` of the fluid load (no cytoplasm).
+
+        Rest-length springs at zero tilt resist a lateral load only to third order (their
+        tangent stiffness is nil), so a Newton solve from the untilted bonded circle is
+        singular; this elastic pre-load (the load ramped 1e-6 → ``fraction``) tilts them by
+        a few degrees and moves the shape by ``fraction`` of the elastic teardrop's change,
+        before the first time step applies the rest with the cytoplasm's resistance.
+        """
+        shell = self.shell
+        names = ("traction_n", "traction_t", "fluid_force")
+        full = [shell.fields[n].x.array.copy() for n in names]
+        coupling, shell.coupling = shell.coupling, None
+        try:
+            target = 1e-6
+            while True:
+                for n, a in zip(names, full):
+                    shell.fields[n].x.array[:] = target * a
+                shell.solve(context=f"circle start: elastic pre-load {target:.3g}", max_it=30)
+                if target >= fraction:
+                    break
+                target = min(fraction, 3.0 * target)
+        finally:
+            shell.coupling = coupling
+            for n, a in zip(names, full):
+                shell.fields[n].x.array[:] = a
+
     def _solve_step(self, context: str, ramp: bool):
         """The shell and cytoplasm over the step: one Newton solve, or with ``ramp`` the fluid
         load ramped in by continuation within the step (1e-4 of it, ×3 after each success,
@@ -273,7 +302,7 @@ class Adhesion:
             return shell.solve(context=context, max_it=25, atol=NEWTON_ATOL)
         names = ("traction_n", "traction_t", "fluid_force")
         full = [shell.fields[n].x.array.copy() for n in names]
-        done, scale = 0.0, 1e-4
+        done, scale, cuts = 0.0, 1e-4, 0
         try:
             while True:
                 target = min(1.0, scale)
@@ -285,8 +314,9 @@ class Adhesion:
                                       atol=NEWTON_ATOL)
                 except SolverError:
                     shell.restore(snap)
+                    cuts += 1
                     scale = math.sqrt(max(done, 1e-8) * target)
-                    if scale - done < 1e-9:
+                    if cuts > 8 or scale - done < 1e-3 * target:
                         raise
                     continue
                 done = target
@@ -330,11 +360,15 @@ class Adhesion:
                                        f"{self.t + dt:.6g} s, dt = {dt:.3g} s", ramp)
                 x_new = self._shape()
                 move = float(np.abs(x_new - x_old).max())
-                if move > 2.0 * r["shape_tol"] / self.R and dt > 1e-9:
+                # (not on the step that applies the flow to the circle: the cell jumps there
+                # rigidly, unresisted by the cytoplasm, until its bonds tilt)
+                if not ramp and move > 2.0 * r["shape_tol"] / self.R and dt > 1e-9:
                     raise SolverError(f"membrane moved {move * self.R * 1e7:.3g} nm in the "
                                       f"step (limit {2 * r['shape_tol'] * 1e7:.3g} nm)")
             except SolverError as err:
                 reasons.append(str(err)[:160])
+                if DEBUG and self.comm.rank == 0:
+                    print(f"leuko: step cut (dt = {dt:.3g} s): {str(err)[:400]}", flush=True)
                 shell.restore(snap)
                 bonds.N.x.array[:] = N_old
                 bonds.anchor.x.array[:] = anchors
@@ -384,6 +418,7 @@ class Adhesion:
             self.update_exterior()
             self.flow_started = True
             self.timing["exterior"] += time.perf_counter() - c
+            self._tilt_bonds(PRELOAD)
             return
         if self.tau == self.p.wall_shear_stress:
             return
