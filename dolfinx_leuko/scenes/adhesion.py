@@ -536,6 +536,8 @@ def diagnostics(sim: Adhesion, extra: dict) -> dict:
         # the paper's δ-zone balance on this state, whatever the closure: the angle of the
         # bond force resultant, the bonds in δ, their load and the stretch if they shared it
         "bond_force_angle_deg": nan if share is None else share.angle_deg,
+        # the true stretch of the trailing bond (at P_c): Y(0) − L_b of Fig 8a
+        "edge_stretch_nm": nan if zone is None else float(xin[zone.first]) * R * 1e7,
         "peeling_zone_bonds": nan if share is None else share.bonds,
         "peeling_zone_load_dyn": nan if share is None else share.force,
         "shared_stretch_nm": nan if share is None else share.stretch_cm * 1e7,
