@@ -2,8 +2,10 @@
 
 - ``history.csv``: one row per step (the diagnostics of docs/model.md §7.4), appended and flushed
   as the run goes, so a stopped run keeps its history.
-- ``fields/``: VTX (ParaView: open the ``.bp`` folders) of the exterior flow and of the
-  interior flow, and CSV of the shape and N_b(S), every ``fields_every`` seconds, at t_p and
+- ``fields/``: the exterior flow (``exterior_velocity.bp``, ``exterior_pressure.bp``) and
+  the interior flow (``interior_velocity.bp``) as VTX time series in µm, µm/s and dyn/cm²
+  (ParaView: open a ``.bp`` folder, it plays the steps; :func:`dolfinx_leuko.io.tables.read_vtx`
+  reads them), and CSV of the shape and N_b(S), every ``fields_every`` seconds, at t_p and
   at the end.
 - ``render_t0.png``, ``render_tp.png``: the speed of the blood and of the cytoplasm near the
   cell at t0 and t_p, the membrane and streamlines (:mod:`dolfinx_leuko.io.renders`).
@@ -40,6 +42,9 @@ class Writer:
         self._csv = None
         self._tp_written = False
         self._snapshot_steps: list[int] = []  # the step of each snapshot
+        self._started: set[str] = set()  # the VTX series written to by this process
+        self._resumed_at: float | None = None  # the checkpoint's time of a resumed run
+        self._vtx_t: float | None = None  # the time of the last VTX step
 
     # -- every step -------------------------------------------------------------------------
     def record(self, diag: dict, sim) -> None:
@@ -115,8 +120,15 @@ class Writer:
 
     # -- fields -----------------------------------------------------------------------------
     def fields(self, sim, label: str, force: bool = False) -> None:
-        """Exterior and interior flow (VTX) and the shell's shape and N_b (CSV)."""
-        import dolfinx
+        """The flow as the next step of the VTX series in ``fields/`` and the shell's shape and
+        N_b (CSV, one pair per output, tagged ``NNN_label``); collective.
+
+        ``exterior_velocity.bp`` (µm/s), ``exterior_pressure.bp`` (dyn/cm²) and
+        ``interior_velocity.bp`` (µm/s, from the first step on), on meshes in µm, TIME the
+        time in s: ParaView plays each file as an animation (the meshes change from one step
+        to the next). A time already written is not written again.
+        """
+        from dolfinx_leuko.io.tables import write_vtx_step
 
         d = self.out / "fields"
         if self.comm.rank == 0:
@@ -124,20 +136,26 @@ class Writer:
         self.comm.barrier()
         tag = f"{self.field_count:03d}_{label}"
         self.field_count += 1
-        try:
-            sim.flow.write_fields(d / f"exterior_{tag}.bp")
-        except Exception as e:  # a field file is not worth a run
-            if self.comm.rank == 0:
-                print(f"leuko: exterior fields not written ({e})", flush=True)
+        new_time = self._vtx_t is None or abs(sim.t - self._vtx_t) > 1e-12 * max(1.0, sim.t)
+        if new_time:
+            try:
+                sim.flow.write_fields(d / "exterior.bp", t=sim.t, **self._series("exterior"))
+            except Exception as e:  # a field file is not worth a run
+                if self.comm.rank == 0:
+                    print(f"leuko: exterior fields not written ({e})", flush=True)
         v = sim.coupling.boundary_velocity() if sim.coupling.dt else None  # collective
         u = None
-        if self.comm.rank == 0 and v is not None:
-            from mpi4py import MPI
-
-            u, _ = sim.interior.fields(v)
-            with dolfinx.io.VTXWriter(MPI.COMM_SELF, d / f"interior_{tag}.bp", [u]) as w:
-                w.write(sim.t)
         R_um = sim.R * 1e4
+        if self.comm.rank == 0 and v is not None:
+            u, _ = sim.interior.fields(v)
+            if new_time:
+                try:
+                    write_vtx_step(d / "interior_velocity.bp", u, sim.t, "velocity",
+                                   units="um/s", length=R_um, length_unit="um",
+                                   value=sim.R / sim.tstar * 1e4, **self._series("interior"))
+                except Exception as e:  # a field file is not worth a run
+                    print(f"leuko: interior fields not written ({e})", flush=True)
+        self._vtx_t = sim.t
         xs = sim.shell.shape()
         self._render(sim, label, u, xs)
         s, N = sim.bonds.profile()
@@ -148,6 +166,16 @@ class Writer:
             write_csv(d / f"bonds_{tag}.csv", {"sigma_um": s * R_um,
                                                "bond_density_cm2": N / sim.R**2}, self.comm,
                       header=f"N_b(S) at t = {sim.t:.6g} s")
+
+    def _series(self, key: str) -> dict:
+        """How the next step of a VTX series is written: the first one of a run starts the
+        file anew, of a resumed run drops the steps after its checkpoint; then appended."""
+        if key in self._started:
+            return {"append": True}
+        self._started.add(key)
+        if self._resumed_at is not None:
+            return {"append": True, "after": self._resumed_at}
+        return {"append": False}
 
     def _render(self, sim, label: str, u, xs) -> None:
         """render_t0.png (the first fields, t = 0) and render_tp.png (t_p); collective.
@@ -198,6 +226,7 @@ class Writer:
         self.next_fields = float(st["next_fields"])
         self.field_count = int(st["field_count"])
         self._tp_written = bool(st["tp_written"])
+        self._resumed_at = self._vtx_t = float(st["t"])
         if self.comm.rank == 0:
             self._load_snapshots(int(st["step"]), st["t_p"])
         if self.comm.rank == 0 and (self.out / "history.csv").exists():

@@ -15,7 +15,6 @@ from pathlib import Path
 
 from mpi4py import MPI
 
-import dolfinx
 import numpy as np
 import scifem
 import ufl
@@ -184,15 +183,38 @@ class ExteriorFlow:
         result.peak_cell_shear = float(np.max(np.abs(shear)))
         result.pressure_difference_cell = float(pressure.max() - pressure.min())
 
-    def write_fields(self, path: Path) -> None:
-        """Velocity and pressure (in units of τ_w R_c/μ and τ_w) as VTX for ParaView."""
+    def write_fields(self, path: Path, t: float = 0.0, append: bool = False,
+                     after: float | None = None) -> list[Path]:
+        """Velocity and pressure in physical units as VTX for ParaView, one file per field.
+
+        ``path`` = ``DIR/NAME.bp``: ``DIR/NAME_velocity.bp`` (µm/s) and
+        ``DIR/NAME_pressure.bp`` (dyn/cm², relative to the outlet's), on the channel mesh in
+        µm, as the step at time ``t`` (s). ``append``: a new step of the files (the mesh of
+        each step is its own: the channel is meshed anew around every shape), else the files
+        start anew; ``after``: the steps later than ``after`` dropped first (a resumed run).
+        Collective. Returns the two paths.
+        """
+        from dolfinx_leuko.io.tables import write_vtx_step
+        from dolfinx_leuko.scaling import Scaling
+
         msh = self.flow.mesh
         k = self.flow.degree
+        p = self.params
         V = fem.functionspace(msh, ("Lagrange", k, (2,)))
         Q = fem.functionspace(msh, ("Lagrange", k))
         uh = fem.Function(V, name="velocity")
         ph = fem.Function(Q, name="pressure")
         uh.interpolate(self.flow.w.sub(0))
         ph.interpolate(self.flow.w.sub(1))
-        with dolfinx.io.VTXWriter(self.comm, str(path), [uh, ph], engine="BP4") as vtx:
-            vtx.write(0.0)
+        path = Path(path)
+        stem = path.name[:-3] if path.name.endswith(".bp") else path.name
+        length = p.cell_radius * 1e4  # µm per R_c
+        out = []
+        for f, name, units, scale in (
+                (uh, "velocity", "um/s", Scaling.from_parameters(p).velocity * 1e4),
+                (ph, "pressure", "dyn/cm^2", p.wall_shear_stress)):
+            target = path.with_name(f"{stem}_{name}.bp")
+            write_vtx_step(target, f, t, name, units=units, length=length, length_unit="um",
+                           value=scale, append=append, after=after)
+            out.append(target)
+        return out
