@@ -70,8 +70,7 @@ def test_interior_fields_are_a_time_series(run):
     times = _history_times(run)
     steps = read_vtx(run / "fields" / "interior_velocity.bp", "velocity")
     assert [s["t"] for s in steps] == pytest.approx(times[1:], abs=1e-12)
-    shape = np.loadtxt(run / "fields" / "shape_004_end.csv", delimiter=",", skiprows=1,
-                       comments="#")
+    shape = np.loadtxt(run / "fields" / "shape_004_end.csv", delimiter=",", skiprows=1)
     x = steps[-1]["x"]
     assert x[:, 0].min() == pytest.approx(shape[:, 1].min(), abs=0.05)
     assert x[:, 1].max() == pytest.approx(shape[:, 2].max(), abs=0.05)
@@ -116,3 +115,43 @@ def test_vtx_series_round_trip(tmp_path_factory):
             assert np.allclose(s["u"][:, 2], 0.0)
             assert len(np.unique(np.round(x, 9), axis=0)) == len(x)
     comm.Barrier()
+
+
+def test_every_csv_reads_with_pandas_without_options(run, tmp_path):
+    """history.csv, fields/shape_*.csv and fields/bonds_*.csv (and the drag scene's tables):
+    one line of column names, numbers below; what described a table is in its JSON sidecar
+    <name>.csv.json (with the time of the state)."""
+    import json
+
+    import pandas as pd
+
+    r = subprocess.run([sys.executable, "-m", "dolfinx_leuko", "run", "scenes/drag.toml",
+                        "--set", "mesh.level=0", "--out", str(tmp_path / "drag")],
+                       capture_output=True, text=True,
+                       cwd=str(__import__("pathlib").Path(__file__).resolve().parents[1]))
+    assert r.returncode == 0, r.stderr[-3000:]
+    files = sorted(run.rglob("*.csv")) + sorted((tmp_path / "drag").glob("*.csv"))
+    names = {f.name for f in files}
+    assert {"history.csv", "shape_000_t0.0000.csv", "bonds_004_end.csv", "wall_stress.csv",
+            "cell_stress.csv"} <= names
+    for f in files:
+        d = pd.read_csv(f)
+        assert len(d) > 3, f
+        assert list(d.columns) == f.read_text().splitlines()[0].split(","), f
+        assert all(pd.api.types.is_numeric_dtype(t) for t in d.dtypes), (f, d.dtypes)
+        assert not d.isna().all().any(), f
+    summary = json.loads((run / "summary.json").read_text())
+    hist = pd.read_csv(run / "history.csv")
+    assert len(hist) == 5 and hist["t_s"].iloc[-1] == pytest.approx(0.02)
+    assert hist["contact_length_um"].iloc[0] == pytest.approx(summary["contact_length_t0_um"])
+    bonds = pd.read_csv(run / "fields" / "bonds_000_t0.0000.csv")
+    assert list(bonds.columns) == ["sigma_um", "bond_density_cm2"]
+    assert bonds["bond_density_cm2"].max() == pytest.approx(
+        summary["initial_bond_density_cm2"], rel=1e-6)
+    for k, t in enumerate(hist["t_s"]):  # an output at every step, the last one "end"
+        (f,) = (run / "fields").glob(f"bonds_{k:03d}_*.csv")
+        meta = json.loads(f.with_name(f.name + ".json").read_text())
+        assert meta["file"] == f.name and meta["columns"] == list(bonds.columns)
+        assert meta["t_s"] == pytest.approx(t, abs=1e-12) and "N_b(S)" in meta["description"]
+    wall = json.loads((tmp_path / "drag" / "wall_stress.csv.json").read_text())
+    assert "tau_w" in wall["description"]

@@ -110,3 +110,9 @@ def test_resumed_plots_are_those_of_the_whole_run(tmp_path, monkeypatch):
         ia, ib = imread(tmp_path / "full" / fig), imread(part / fig)
         assert ia.shape == ib.shape
         assert np.mean(np.abs(ia - ib).max(axis=-1) > 0.1) < 1e-3, fig
+    # the field series: the same output times
+    from dolfinx_leuko.io.tables import vtx_times
+
+    for f in ("exterior_velocity.bp", "exterior_pressure.bp", "interior_velocity.bp"):
+        ta, tb = vtx_times(tmp_path / "full" / "fields" / f), vtx_times(part / "fields" / f)
+        assert tb == pytest.approx(ta, abs=1e-12) and len(ta) >= 2, f

@@ -160,12 +160,15 @@ class Writer:
         self._render(sim, label, u, xs)
         s, N = sim.bonds.profile()
         if self.comm.rank == 0:
+            meta = {"t_s": sim.t, "output": label}
             write_csv(d / f"shape_{tag}.csv", {"sigma_um": xs[:, 0] * R_um,
                                                "x_um": xs[:, 1] * R_um,
-                                               "y_um": xs[:, 2] * R_um}, self.comm)
+                                               "y_um": xs[:, 2] * R_um}, self.comm,
+                      header="the membrane: reference arc length sigma from the ring's bottom "
+                      "point, position (x, y) in the channel", meta=meta)
             write_csv(d / f"bonds_{tag}.csv", {"sigma_um": s * R_um,
                                                "bond_density_cm2": N / sim.R**2}, self.comm,
-                      header=f"N_b(S) at t = {sim.t:.6g} s")
+                      header=f"N_b(S) at t = {sim.t:.6g} s", meta=meta)
 
     def _series(self, key: str) -> dict:
         """How the next step of a VTX series is written: the first one of a run starts the

@@ -46,17 +46,32 @@ def write_json(path: Path, data: dict, comm) -> None:
         path.write_text(json.dumps(_clean(data), indent=2) + "\n")
 
 
-def write_csv(path: Path, columns: dict[str, np.ndarray], comm, header: str = "") -> None:
-    """Write equal-length columns as CSV (rank 0); ``header`` lines are prefixed with '#'."""
+def write_csv(path: Path, columns: dict[str, np.ndarray], comm, header: str = "",
+              meta: dict | None = None) -> None:
+    """Write equal-length columns as CSV (rank 0): one line of column names, then the rows,
+    so that any CSV reader (``pandas.read_csv(path)``) reads it without options.
+
+    ``header`` (a description) and ``meta`` (more entries, e.g. the time) go to the JSON
+    sidecar ``<name>.csv.json`` with the file's name and its columns.
+    """
     if comm.rank != 0:
         return
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     names = list(columns)
     data = np.column_stack([np.asarray(columns[k], dtype=float) for k in names])
-    comments = "".join(f"# {line}\n" for line in header.splitlines() if line)
     with path.open("w") as f:
-        f.write(comments + ",".join(names) + "\n")
+        f.write(",".join(names) + "\n")
         np.savetxt(f, data, delimiter=",", fmt="%.10g")
+    side = path.with_name(path.name + ".json")
+    if header or meta:
+        info = {"file": path.name, "columns": names}
+        if header:
+            info["description"] = " ".join(line.strip() for line in header.splitlines())
+        info.update(meta or {})
+        side.write_text(json.dumps(_clean(info), indent=2) + "\n")
+    elif side.exists():
+        side.unlink()
 
 
 def write_resolved(out: Path, scene, tables: dict, comm) -> None:
