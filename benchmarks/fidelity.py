@@ -39,7 +39,9 @@ CASES = {
     "paper_profile": (DEFAULT, ["model.kinetic_load=paper_profile"]),
     "circle": (DEFAULT, ["model.start=circle"]),
     "circle+paper_shared": (DEFAULT, ["model.start=circle", "model.kinetic_load=paper_shared"]),
+    "paper_rotation": (DEFAULT, ["model.interior_flow=paper_rotation"]),
     "paper.toml": (PAPER, []),
+    "paper.toml+paper_rotation": (PAPER, ["model.interior_flow=paper_rotation"]),
 }
 # the unstated quantities (paper closure) and the trends of Figs 10 and 11a (both closures)
 SENSITIVITY = {

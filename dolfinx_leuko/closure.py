@@ -18,6 +18,13 @@ and the comparison with the paper".
 - ``load_factor``: the δ-zone load F_b times this factor (paper closures only; 1).
 - ``zone_fraction``: for the kinetics, δ as this fraction of L_c instead of the rule of
   :mod:`dolfinx_leuko.physics.peeling_zone` (the zero of the bond stretch); default none.
+- ``interior_flow``: ``"coupled"`` (default: the cytoplasm driven by the membrane's own
+  velocity, its viscous traction in the shell's balance) or ``"paper_rotation"`` ("velocity
+  boundary conditions … along the cell membrane … the pivot point of the membrane rotational
+  motion … the projection point of the cell center of gravity on the substrate"): the
+  membrane's velocity taken as a rotation about O, a rigid motion, whose viscous traction is
+  zero; the ring is then in quasi-static elastic equilibrium at every instant and μ_c has no
+  effect (the paper's Fig 10a, 10d cannot come from this closure).
 - ``start``: ``"equilibrium"`` (default: t0 is the elastic equilibrium of the ring bonded
   over L_c0 under the flow) or ``"circle"`` (the ring bonded over L_c0 with no flow, the
   flow applied at t0 = 0+: "an undeformed cell shape was assumed to be a circular ring that
@@ -50,6 +57,7 @@ class ModelOptions(BaseModel):
     load_factor: float = Field(1.0, gt=0.0, le=10.0)
     zone_fraction: float | None = Field(None, gt=0.0, le=0.5)
     start: Literal["equilibrium", "circle"] = "equilibrium"
+    interior_flow: Literal["coupled", "paper_rotation"] = "coupled"
 
     @property
     def paper_load(self) -> bool:
@@ -65,7 +73,8 @@ class ModelOptions(BaseModel):
     def is_default(self) -> bool:
         """Every option at this code's own closure."""
         return not self.paper_load and not self.rest_beyond and self.load_factor == 1.0 \
-            and self.start == "equilibrium" and self.zone_fraction is None
+            and self.start == "equilibrium" and self.zone_fraction is None \
+            and self.interior_flow == "coupled"
 
 
 @dataclass

@@ -161,3 +161,58 @@ def test_circle_start_is_the_unloaded_bonded_ring(bonded_ring):
     assert np.abs(np.interp(-s, s, y, period=per) - y).max() < 1e-8
     fx, fy = eq["bond_resultant"]
     assert abs(fx) < 1e-8 * max(abs(fy), 1.0)
+
+
+def test_rotation_about_the_pivot_exerts_no_interior_traction():
+    """``interior_flow = 'paper_rotation'``: the membrane's velocity a rotation about O, the
+    projection of the centroid on the wall; the cytoplasm's Dirichlet-to-Neumann operator maps
+    it to zero nodal force (a rigid motion), while a shear of the same size does not vanish."""
+    from dolfinx_leuko.problems.interior_operator import InteriorOperator
+
+    if MPI.COMM_WORLD.rank != 0 and MPI.COMM_WORLD.size > 1:
+        pytest.skip("the interior lives on rank 0")
+    n = 64
+    s = np.linspace(-math.pi, math.pi, n, endpoint=False)
+    pts = np.column_stack([1.3 * np.sin(s) + 0.4, 0.8 * (1.0 - np.cos(s)) + 0.05])  # above y=0
+    op = InteriorOperator(size=0.25)
+    op.build(s, pts)
+    D = op.condensed().matrix
+    x = op.V.tabulate_dof_coordinates()[op.bdofs, :2]
+    xO = centroid_x(pts)  # O = (x_O, 0)
+    rot = np.column_stack([-(x[:, 1] - 0.0), x[:, 0] - xO]).ravel()
+    shear = np.column_stack([x[:, 1], np.zeros(len(x))]).ravel()
+    scale = np.abs(D).max() * np.abs(rot).max()
+    assert np.abs(D @ rot).max() < 1e-12 * scale
+    assert np.abs(D @ shear).max() > 1e-3 * scale
+
+
+def test_paper_rotation_makes_the_cytoplasm_viscosity_irrelevant(tmp_path):
+    """With the paper's rotation about O the ring is in quasi-static elastic equilibrium:
+    the same steps at μ_c = 10 and 1000 P give the same shapes (to solver tolerance)."""
+    from dolfinx_leuko.scene import load_scene
+    from dolfinx_leuko.scenes import adhesion
+
+    comm = MPI.COMM_WORLD
+    out = comm.bcast(str(tmp_path) if comm.rank == 0 else None, root=0)
+    rows = []
+    for mu in (10.0, 1000.0):
+        scene = load_scene(None, ["model.interior_flow=paper_rotation",
+                                  f"parameters.cytoplasm_viscosity={mu}",
+                                  'shape.contact_length="1.5 um"', 'mesh.edge="40 nm"',
+                                  'mesh.margin="0.3 um"', "time.max_steps=3",
+                                  'time.first_step="0.01 s"', 'time.fields_every="10 s"'])
+        summary = adhesion.run(scene, f"{out}/mu{mu:g}", comm)
+        rows.append(summary)
+        assert summary["force_balance_residual_max"] < 1e-6
+    a, b = rows
+    for k in ("end_time_s", "contact_length_t0_um", "shape_ratio_t0"):
+        assert a[k] == pytest.approx(b[k], rel=1e-8), k
+    if comm.rank == 0:
+        import csv
+
+        ha = list(csv.DictReader(open(f"{out}/mu10/history.csv")))
+        hb = list(csv.DictReader(open(f"{out}/mu1000/history.csv")))
+        assert len(ha) == len(hb) == 4
+        for ra, rb in zip(ha, hb):
+            for k in ("shape_ratio", "height_um", "contact_length_um", "edge_density_ratio"):
+                assert float(ra[k]) == pytest.approx(float(rb[k]), rel=1e-7), k

@@ -207,7 +207,10 @@ class Adhesion:
         self.interior = InteriorOperator(size=r["interior_size"] / R,
                                          fine=r["interior_fine"] / R)
         self.coupling = ViscousCoupling(self.shell, self.interior, tol=r["interior_tol"] / R)
-        self.shell.coupling = self.coupling
+        # the cytoplasm's viscous traction in the shell's balance, or none at all with the
+        # paper's rigid rotation about O (a rigid motion exerts no viscous traction)
+        self.shell.coupling = None if self.model.interior_flow == "paper_rotation" \
+            else self.coupling
         self.x_flow = self._shape()
         self.t = 0.0
         self.dt = r["first_step"]
