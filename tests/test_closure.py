@@ -72,6 +72,16 @@ def _in_zone(bonds, load):
     return xi, z, bonded & z.contains(bonds.sigma), bonded & (bonds.sigma > z.sigma_end + 1e-12)
 
 
+def _rates_under(bonds, load):
+    """(ξ, δ, in δ, beyond δ, K+, K−) with ``load`` as the bonds' kinetic closure."""
+    bonds.kinetic_load = load
+    try:
+        xi, z, in_d, beyond = _in_zone(bonds, load)
+        return (xi, z, in_d, beyond, *bonds.rates(xi))
+    finally:
+        bonds.kinetic_load = None
+
+
 def _integral_over_zone(bonds, z, f, g):
     """∫_δ f g dσ from every rank's dofs (one value per σ; f, g piecewise linear)."""
     from dolfinx_leuko.physics.peeling_zone import _integral
@@ -96,12 +106,7 @@ def test_paper_load_carries_the_fluid_resultant(bonded_ring, mode):
     load = KineticLoad(ModelOptions(kinetic_load=mode), p.bond_stiffness, w, R)
     xO = centroid_x(bonds.shell.comm.bcast(bonds.shell.shape(), root=0)[:, 1:])
     load.fluid = FluidResultant(drag=1.9e-5, torque=-5.1e-9, pivot_x=xO)
-    bonds.kinetic_load = load
-    try:
-        xi, z, in_d, beyond = _in_zone(bonds, load)
-        kp, km = bonds.rates(xi)
-    finally:
-        bonds.kinetic_load = None
+    xi, z, in_d, beyond, kp, km = _rates_under(bonds, load)
     comm = bonds.shell.comm
     assert z.length > 0 and comm.allreduce(int(in_d.sum())) > 0
     assert comm.allreduce(int(beyond.sum())) > 0
@@ -138,12 +143,7 @@ def test_local_closure_is_the_default(bonded_ring):
     assert opts.is_default and not opts.rest_beyond
     load = KineticLoad(ModelOptions(beyond_zone="rest"), p.bond_stiffness, p.ring_width,
                        p.cell_radius)
-    bonds.kinetic_load = load
-    try:
-        _, z, in_d, beyond = _in_zone(bonds, load)
-        kp, km = bonds.rates(xi)
-    finally:
-        bonds.kinetic_load = None
+    _, z, in_d, beyond, kp, km = _rates_under(bonds, load)
     same = ~beyond
     assert np.array_equal(km[same], ref[1][same]) and np.array_equal(kp[same], ref[0][same])
     assert np.allclose(km[beyond], p.off_rate, rtol=1e-14)
