@@ -82,8 +82,8 @@ def test_resumed_plots_are_those_of_the_whole_run(tmp_path, monkeypatch):
     drawn = []
     plot_all = adhesion_plots.plot_all
 
-    def spy(*args):
-        drawn.append(plot_all(*args))
+    def spy(*args, **kwargs):
+        drawn.append(plot_all(*args, **kwargs))
         return drawn[-1]
 
     monkeypatch.setattr(adhesion_plots, "plot_all", spy)

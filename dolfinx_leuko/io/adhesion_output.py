@@ -32,8 +32,11 @@ from dolfinx_leuko.io.tables import write_csv
 class Writer:
     """Writes what the adhesion run produces; rank 0 keeps the shapes and profiles."""
 
-    def __init__(self, out: Path, sim, comm, fields_every: float = 1.0):
+    def __init__(self, out: Path, sim, comm, fields_every: float = 1.0,
+                 name: str | None = None):
         self.out, self.comm, self.sim = Path(out), comm, sim
+        self.name = name  # the scene's, for the titles
+        self._t0_rendered = False
         self.rows: list[dict] = []
         self.snapshots: list[tuple] = []  # (t, shape, (σ, N, y)) per step, rank 0
         self.fields_every = fields_every
@@ -187,16 +190,21 @@ class Writer:
         ``xs``: the shell's shape (rank 0). A picture is not worth a run: any failure is one
         line on rank 0.
         """
-        first = self.field_count == 1  # the first fields of the run: t0
+        first = not self._t0_rendered  # the first fields of the run: t0
         name = "tp" if label == "tp" else "t0" if first and label != "end" else None
         if name is None:
             return
+        if name == "t0":
+            self._t0_rendered = True
         try:
             from dolfinx_leuko.io.renders import render_state
 
             title = (f"t0: t = {sim.t:.4g} s" if name == "t0" else
                      f"t_p = {sim.t_p:.4f} s (the step at t = {sim.t:.4f} s)")
-            title += (f"\nwall shear stress {sim.p.wall_shear_stress:g} dyn/cm², "
+            if self.name:
+                title = f"adhesion scene '{self.name}', {title}"
+            tau = getattr(sim, "tau", sim.p.wall_shear_stress)  # the flow acting now
+            title += (f"\nwall shear stress {tau:g} dyn/cm², "
                       f"cytoplasm viscosity {sim.p.cytoplasm_viscosity:g} P")
             render_state(self.out / f"render_{name}.png", sim, u, xs, title)
         except Exception as e:  # a picture is not worth a run
@@ -229,6 +237,7 @@ class Writer:
         self.next_fields = float(st["next_fields"])
         self.field_count = int(st["field_count"])
         self._tp_written = bool(st["tp_written"])
+        self._t0_rendered = self.field_count > 0
         self._resumed_at = self._vtx_t = float(st["t"])
         if self.comm.rank == 0:
             self._load_snapshots(int(st["step"]), st["t_p"])
@@ -297,9 +306,10 @@ class Writer:
     def plots(self) -> dict:
         """Fig 4a-like shapes, Fig 9-like time courses, Fig 8-like peeling-zone profiles
         (rank 0); returns what each figure drew (:func:`adhesion_plots.plot_all`)."""
-        from dolfinx_leuko.io.adhesion_plots import plot_all
+        from dolfinx_leuko.io.adhesion_plots import plot_all, title_of
 
-        return plot_all(self.out, self.rows, self.snapshots, self.sim)
+        return plot_all(self.out, self.rows, self.snapshots, self.sim,
+                        title=title_of(self.sim, self.name))
 
 
 SNAPSHOTS = Path("checkpoint") / "snapshots"

@@ -1,10 +1,17 @@
-"""Plots of an adhesion run: shapes (Fig 4a), time courses (Fig 9), peeling zone (Fig 8)."""
+"""Plots of an adhesion run: shapes (Fig 4a), time courses (Fig 9), peeling zone (Fig 8).
+
+Every axis names its quantity and unit (dimensionless ratios say so), tick labels carry no
+offset (no "1e-5 + 3.825"), the peeling time t_p is a labelled line, and each figure's title
+names the scene and its main parameters (τ_w, μ_c, L_c0).
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
+
+COLOURS = ("C0", "C1", "C3", "k")
 
 
 def _times(rows, tp):
@@ -20,27 +27,63 @@ def _nearest(snapshots, t):
     return snapshots[k]
 
 
-def plot_all(out: Path, rows: list[dict], snapshots: list, sim) -> dict:
+def title_of(sim, name: str | None = None) -> str:
+    """The scene and its main parameters: ``name: τ_w = 6 dyn/cm², μ_c = 100 P, L_c0 = 2 µm``
+    (a flow onset: ``τ_w = 1 → 6 dyn/cm²``)."""
+    p = sim.p
+    r = getattr(sim, "r", None) or {}
+    tau = f"{p.wall_shear_stress:g}"
+    if r.get("onset_from") is not None:
+        tau = f"{r['onset_from']:g} → {tau}"
+    text = f"τ_w = {tau} dyn/cm², μ_c = {p.cytoplasm_viscosity:g} P"
+    if r.get("contact_length") is not None:
+        text += f", L_c0 = {r['contact_length'] * 1e4:g} µm"
+    return f"adhesion scene '{name}': {text}" if name else text
+
+
+def plain_ticks(ax) -> None:
+    """Tick labels without an offset or a common power (the numbers as they are)."""
+    for axis in (ax.xaxis, ax.yaxis):
+        fmt = axis.get_major_formatter()
+        if hasattr(fmt, "set_useOffset"):
+            fmt.set_useOffset(False)
+
+
+def _tp_line(ax, tp, label: bool = True) -> None:
+    """The peeling time as a dotted vertical line, labelled ``t_p`` at the top of the axis."""
+    ax.axvline(tp, color="C3", ls=":", lw=1.0)
+    if label:
+        ax.text(tp, 0.98, f" t_p = {tp:.3g} s", color="C3", fontsize=8, va="top",
+                ha="left", transform=ax.get_xaxis_transform())
+
+
+def plot_all(out: Path, rows: list[dict], snapshots: list, sim,
+             title: str | None = None) -> dict:
     """Write shapes.png, history.png and peeling_zone.png.
 
     ``rows``: the history of the whole run; ``snapshots``: (t, shape, (σ, N_b, y, x)) of the
-    states to draw from (at least the first and the last). Returns, per figure, the curves
-    drawn: {"shapes.png": [{"label", "t", "x", "y"}, ...], "peeling_zone.png": [...]}.
+    states to draw from (at least the first and the last); ``title``: the scene and its
+    parameters (:func:`title_of`). Returns, per figure, what it drew: {"shapes.png":
+    [{"label", "t", "x", "y"}, ...], "peeling_zone.png": [...], "history.png": [{"label",
+    "xlabel", "ylabel"}, ...] (one per panel)}.
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
-    drawn: dict[str, list[dict]] = {"shapes.png": [], "peeling_zone.png": []}
+    drawn: dict[str, list[dict]] = {"shapes.png": [], "peeling_zone.png": [],
+                                    "history.png": []}
     if not rows or not snapshots:
         return drawn
+    title = title or title_of(sim)
     R_um = sim.R * 1e4
     tp = sim.t_p
     times = _times(rows, tp)
     # shapes
-    fig, ax = plt.subplots(figsize=(6.5, 5))
-    for (label, t), c in zip(times, ("C0", "C1", "C3", "k")):
+    fig, ax = plt.subplots(figsize=(6.5, 5.2))
+    for (label, t), c in zip(times, COLOURS):
         tt, xs, _ = _nearest(snapshots, t)
         xc = np.vstack([xs, xs[:1]])
         lab = f"{label} = {tt:.3g} s"
@@ -49,11 +92,11 @@ def plot_all(out: Path, rows: list[dict], snapshots: list, sim) -> dict:
                                     "y": xc[:, 2] * R_um})
     ax.axhline(0.0, color="0.4")
     ax.set_aspect("equal")
-    ax.set_xlabel("x (µm)  (flow →)")
-    ax.set_ylabel("y (µm)")
-    ax.legend(fontsize=8)
-    ax.set_title(f"τ_w = {sim.p.wall_shear_stress:g} dyn/cm², μ_c = "
-                 f"{sim.p.cytoplasm_viscosity:g} P")
+    ax.set_xlabel("x along the wall (µm), flow →")
+    ax.set_ylabel("y above the wall (µm)")
+    plain_ticks(ax)
+    ax.legend(fontsize=8, title="the membrane at", title_fontsize=8)
+    ax.set_title(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(out / "shapes.png", dpi=120)
     plt.close(fig)
@@ -62,27 +105,34 @@ def plot_all(out: Path, rows: list[dict], snapshots: list, sim) -> dict:
     fig, axs = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
     axs[0, 0].plot(t, [r["wall_contact_length_um"] for r in rows], "C2--",
                    label="touching the wall (y < L_b to 2 L_b)")
-    for a, key, lab in ((axs[0, 0], "contact_length_um", "L_c (µm)"),
-                        (axs[0, 1], "shape_ratio", "H_c/W_c"),
-                        (axs[1, 0], "tension_zone_ratio", "δ/L_c"),
-                        (axs[1, 1], "drag_force_dyn", "F_s (dyn)")):
-        a.plot(t, [r[key] for r in rows])
+    panels = ((axs[0, 0], "contact_length_um", 1.0, "contact length L_c (µm)"),
+              (axs[0, 1], "shape_ratio", 1.0, "shape ratio H_c/W_c (dimensionless)"),
+              (axs[1, 0], "tension_zone_ratio", 1.0, "peeling zone δ/L_c (dimensionless)"),
+              (axs[1, 1], "drag_force_dyn", 1e-5, "drag force F_s (10⁻⁵ dyn)"))
+    for a, key, unit, lab in panels:
+        a.plot(t, [r[key] / unit for r in rows], "C0")
         a.set_ylabel(lab)
         a.grid(alpha=0.3)
+        plain_ticks(a)
         if tp is not None:
-            a.axvline(tp, color="C3", ls=":", lw=0.8)
+            _tp_line(a, tp)
+        drawn["history.png"].append({"label": key, "ylabel": lab, "xlabel": "time t (s)"})
     axs[0, 0].plot([], [], "C0", label="bonded (N_b ≥ N_bc)")
+    if tp is not None:
+        axs[0, 0].plot([], [], color="C3", ls=":", label="peeling time t_p")
     axs[0, 0].legend(fontsize=8)
     for a in axs[1]:
-        a.set_xlabel("t (s)")
+        a.set_xlabel("time t (s)")
+        a.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(6))
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(out / "history.png", dpi=120)
     plt.close(fig)
     # the peeling zone: gap Y/L_b and N_b/N_b0 against x near the trailing edge
     nb0 = sim.data.initial * sim.R**2
     L_b = sim.setup.bond_length
-    fig, axs = plt.subplots(2, 1, figsize=(7, 6.5), sharex=True)
-    for (label, tq), c in zip(times, ("C0", "C1", "C3", "k")):
+    fig, axs = plt.subplots(2, 1, figsize=(7, 6.8), sharex=True)
+    for (label, tq), c in zip(times, COLOURS):
         tt, _, (s, N, y, x) = _nearest(snapshots, tq)
         bonded = N > sim.bonds.N_c
         if not bonded.any():
@@ -93,16 +143,20 @@ def plot_all(out: Path, rows: list[dict], snapshots: list, sim) -> dict:
         near = near[np.argsort(x[near], kind="stable")]
         lab = f"{label} = {tt:.3g} s"
         axs[0].plot((x[near] - x0) * R_um, y[near] / L_b, color=c, label=lab)
+        axs[1].semilogy((x[near] - x0) * R_um, np.maximum(N[near] / nb0, 1e-6), color=c)
         drawn["peeling_zone.png"].append({"label": lab, "t": tt, "x": (x[near] - x0) * R_um,
                                           "y": y[near] / L_b, "N": N[near] / nb0})
-        axs[1].semilogy((x[near] - x0) * R_um, np.maximum(N[near] / nb0, 1e-6), color=c)
-    axs[0].set_ylabel("Y / L_b")
-    axs[1].set_ylabel("N_b / N_b0")
-    axs[1].axhline(sim.p.critical_density_ratio, color="0.5", ls=":", lw=0.8)
-    axs[1].set_xlabel("x − x(P_c) (µm)")
-    axs[0].legend(fontsize=8)
+    axs[0].set_ylabel("membrane height Y/L_b (dimensionless)")
+    axs[1].set_ylabel("bond density N_b/N_b0 (dimensionless)")
+    axs[1].axhline(sim.p.critical_density_ratio, color="0.5", ls=":", lw=0.8,
+                   label=f"N_bc/N_b0 = {sim.p.critical_density_ratio:g}")
+    axs[1].legend(fontsize=8, loc="lower right")
+    axs[1].set_xlabel("x − x(P_c): distance from the trailing edge P_c (µm)")
+    axs[0].legend(fontsize=8, title="the lower membrane at", title_fontsize=8)
     for a in axs:
         a.grid(alpha=0.3)
+    plain_ticks(axs[0])
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(out / "peeling_zone.png", dpi=120)
     plt.close(fig)

@@ -358,7 +358,8 @@ def render_state(path: Path, sim, interior_u, shape: np.ndarray, title: str) -> 
     from dolfinx_leuko.scaling import Scaling
 
     R_um = sim.R * 1e4
-    U_ext = Scaling.from_parameters(sim.p).velocity * 1e4  # µm/s per τ_w R_c/μ
+    # the flow's own parameters: at t0 of a flow onset its τ_w is τ_w0, not the scene's
+    U_ext = Scaling.from_parameters(getattr(sim.flow, "params", None) or sim.p).velocity * 1e4
     U_int = sim.R / sim.tstar * 1e4  # µm/s per R_c/t*
     u = sim.flow.flow.w.sub(0).collapse()
     ext = gather_grid(u, sim.comm, length=R_um, value=U_ext)

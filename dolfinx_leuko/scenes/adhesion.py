@@ -605,7 +605,7 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
                                               "parameters": p.values,
                                               "provenance": provenance()}, comm)
         raise SceneError(msg[:2000]) from None
-    writer = out_io.Writer(out_dir, sim, comm, fields_every=r["fields_every"])
+    writer = out_io.Writer(out_dir, sim, comm, fields_every=r["fields_every"], name=scene.name)
     if resume is not None:
         sim.start_flow()  # the flow after an onset; its state is then overwritten
         sim.restore(st)
