@@ -95,9 +95,14 @@ def test_resumed_plots_are_those_of_the_whole_run(tmp_path, monkeypatch):
                          tmp_path / "part", comm)
     assert stopped["stopped"].startswith("stopped after time.max_steps = 2")
     part = tmp_path / "part"
+    # as if the run had gone on past its checkpoint and been killed: an output of later
+    for name in ("shape_007_t9.9999.csv", "bonds_007_t9.9999.csv", "bonds_007_t9.9999.csv.json"):
+        (part / "fields" / name).write_text("x\n1\n")
     resumed = scenes.run(load_scene(part / "scene_input.toml", ["time.max_steps=5000"]), part,
                          comm, resume=part)
     assert not resumed["stopped"] and resumed["steps"] > 2
+    assert sorted(f.name for f in (part / "fields").glob("*.csv*")) == sorted(
+        f.name for f in (tmp_path / "full" / "fields").glob("*.csv*"))
     full, _, again = drawn
     labels = [c["label"] for c in full["shapes.png"]]
     assert labels[0] == "t0 = 0 s" and len(labels) == 3

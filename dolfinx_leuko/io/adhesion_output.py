@@ -241,6 +241,11 @@ class Writer:
         self._resumed_at = self._vtx_t = float(st["t"])
         if self.comm.rank == 0:
             self._load_snapshots(int(st["step"]), st["t_p"])
+            # the CSV of outputs after the checkpoint (a run killed between checkpoints)
+            for f in (self.out / "fields").glob("*_[0-9][0-9][0-9]_*.csv*"):
+                if f.name.split("_")[0] in ("shape", "bonds") and \
+                        int(f.name.split("_")[1]) >= self.field_count:
+                    f.unlink(missing_ok=True)
         if self.comm.rank == 0 and (self.out / "history.csv").exists():
             with open(self.out / "history.csv") as f:
                 rows = [r for r in csv.DictReader(f)]
