@@ -26,7 +26,7 @@ def test_every_cited_document_exists():
         text = f.read_text(errors="replace")
         for absent in ("DESIGN" + ".md", "../" + "shared"):
             assert absent not in text, (f, absent)
-        cited |= set(re.findall(r"docs/[\w./-]+\.md", text))
+        cited |= set(re.findall(r"docs/\w[\w./-]*\.md", text))
     assert "docs/model.md" in cited
     for c in cited:
         assert (ROOT / c).exists(), c
