@@ -63,3 +63,25 @@ def test_drag_scene_on_the_equilibrium_shape(tmp_path):
                                         'mesh.h_cut="0.1 um"', "mesh.level=0"]),
                       tmp_path / "drag", comm)
     assert drag["drag_force_dyn"] == pytest.approx(eq["drag_force_dyn"], rel=1e-3)
+
+
+def test_one_peeling_zone_rule_for_equilibrium_and_adhesion(tmp_path):
+    """The t0 state gives one δ/L_c whether the equilibrium scene or the adhesion scene
+    reports it (one rule, physics/peeling_zone.py: along the wall, from the trailing end of
+    the bonds to the zero of their stretch). Measured along σ in one and along x in the other,
+    the two differed by 26 % (0.0838 against 0.0665)."""
+    from dolfinx_leuko.scene import load_scene
+    from dolfinx_leuko.scenes import adhesion
+
+    comm = MPI.COMM_WORLD
+    p = make_parameters({"wall_shear_stress": 6.0})
+    state = solve_equilibrium(comm, p, 2e-4, level=0, edge=2e-6, h_cut=1e-5, tol=1e-8,
+                              margin=1e-4)
+    eq = summarize(p, state)
+    state["shell"].destroy()
+    state["flow"].flow.destroy()
+    out = comm.bcast(str(tmp_path) if comm.rank == 0 else None, root=0)
+    run = adhesion.run(load_scene(None, ["time.max_steps=1", 'time.fields_every="10 s"']),
+                       out, comm)
+    assert run["contact_length_t0_um"] == pytest.approx(eq["contact_length_um"], rel=1e-6)
+    assert run["peeling_zone_ratio_t0"] == pytest.approx(eq["tension_zone_ratio"], rel=0.01)
