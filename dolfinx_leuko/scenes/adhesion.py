@@ -56,15 +56,17 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from dolfinx_leuko.bonds import BondState, KineticsData
 from dolfinx_leuko.closure import FluidResultant, KineticLoad, ModelOptions
+from dolfinx_leuko.continuation import ramp_fluid_load
 from dolfinx_leuko.coupling import conservative_fluid_force, fluid_traction_on_shell, shell_outline
 from dolfinx_leuko.geometry.shapes import ShapeError
 from dolfinx_leuko.interior_coupling import ViscousCoupling
 from dolfinx_leuko.io import adhesion_output as out_io
 from dolfinx_leuko.io.tables import provenance, write_json, write_resolved
 from dolfinx_leuko.params import ParameterError, quantity
-from dolfinx_leuko.physics.peeling_zone import centroid_x, contact_run, peeling_zone
+from dolfinx_leuko.physics.peeling_zone import centroid_x
 from dolfinx_leuko.problems.interior_operator import InteriorOperator
 from dolfinx_leuko.scene import Scene, SceneError, describe_error
+from dolfinx_leuko.scenes.adhesion_diagnostics import diagnostics, wall_contact_length  # noqa: F401
 from dolfinx_leuko.scenes.equilibrium import solve_equilibrium
 from dolfinx_leuko.solvers import SolverError
 
@@ -277,58 +279,24 @@ class Adhesion:
         before the first time step applies the rest with the cytoplasm's resistance.
         """
         shell = self.shell
-        names = ("traction_n", "traction_t", "fluid_force")
-        full = [shell.fields[n].x.array.copy() for n in names]
         coupling, shell.coupling = shell.coupling, None
         try:
-            target = 1e-6
-            while True:
-                for n, a in zip(names, full):
-                    shell.fields[n].x.array[:] = target * a
-                shell.solve(context=f"circle start: elastic pre-load {target:.3g}", max_it=30)
-                if target >= fraction:
-                    break
-                target = min(fraction, 3.0 * target)
+            ramp_fluid_load(shell, lambda f: shell.solve(
+                context=f"circle start: elastic pre-load {f:.3g}", max_it=30),
+                start=1e-6, stop=fraction)
         finally:
             shell.coupling = coupling
-            for n, a in zip(names, full):
-                shell.fields[n].x.array[:] = a
 
     def _solve_step(self, context: str, ramp: bool):
         """The shell and cytoplasm over the step: one Newton solve, or with ``ramp`` the fluid
-        load ramped in by continuation within the step (1e-4 of it, ×3 after each success,
-        the geometric mean on failure), as when the flow is applied to the bonded circle:
-        rest-length springs resist a lateral load only by tilting, a stiffness that is nil
-        at zero load. The last solve is the step under the full load either way."""
+        load ramped in by continuation within the step (:func:`ramp_fluid_load`, at most 8
+        cuts), as when the flow is applied to the bonded circle. The last solve is the step
+        under the full load either way."""
         shell = self.shell
         if not ramp:
             return shell.solve(context=context, max_it=25, atol=NEWTON_ATOL)
-        names = ("traction_n", "traction_t", "fluid_force")
-        full = [shell.fields[n].x.array.copy() for n in names]
-        done, scale, cuts = 0.0, 1e-4, 0
-        try:
-            while True:
-                target = min(1.0, scale)
-                snap = shell.snapshot()
-                for n, a in zip(names, full):
-                    shell.fields[n].x.array[:] = target * a
-                try:
-                    res = shell.solve(context=f"{context}, flow ramp {target:.3g}", max_it=25,
-                                      atol=NEWTON_ATOL)
-                except SolverError:
-                    shell.restore(snap)
-                    cuts += 1
-                    scale = math.sqrt(max(done, 1e-8) * target)
-                    if cuts > 8 or scale - done < 1e-3 * target:
-                        raise
-                    continue
-                done = target
-                if done >= 1.0:
-                    return res
-                scale = min(1.0, 3.0 * target)
-        finally:
-            for n, a in zip(names, full):
-                shell.fields[n].x.array[:] = a
+        return ramp_fluid_load(shell, lambda f: shell.solve(
+            context=f"{context}, flow ramp {f:.3g}", max_it=25, atol=NEWTON_ATOL), max_cuts=8)
 
     def advance(self, ramp: bool = False) -> dict:
         """One accepted step (Δt cut on failure); returns the step's solver info.
@@ -464,99 +432,6 @@ class Adhesion:
         conservative_fluid_force(self.flow, self.shell, nodes, self.stress_ratio,
                                  over_fields=True)
         self.exterior_solves += 1
-
-
-def wall_contact_length(shell, bond_length: float) -> float:
-    """The length of the membrane touching the wall, bonded or not (units of R_c).
-
-    L_w = ∮ φ(y) |dx| with φ = 1 below the bond length L_b, 0 above 2 L_b and a smooth
-    (C¹) step between: the contact one sees, which grows as the flow presses the downstream
-    membrane onto the wall's repulsion (bonded or not yet bonded). Being a weighted integral over
-    the shape, it varies smoothly with the shape (and with the parameters, for fitting).
-    """
-    xs = shell.comm.bcast(shell.shape(), root=0)
-    x, y = xs[:, 1], xs[:, 2]
-    dx = np.abs(np.roll(x, -1) - x)
-    ym = 0.5 * (y + np.roll(y, -1))
-    z = np.clip((ym - bond_length) / bond_length, 0.0, 1.0)
-    return float(np.sum(dx * (1.0 - z * z * (3.0 - 2.0 * z))))
-
-
-def diagnostics(sim: Adhesion, extra: dict) -> dict:
-    """The §2.6 diagnostics of the current state (CGS; lengths in µm)."""
-    from dolfinx_leuko.scenes.equilibrium import _applied_fluid_resultant
-
-    shell, bonds = sim.shell, sim.bonds
-    R, B, w = sim.R, sim.B, sim.w
-    d = shell.diagnostics()
-    xi, vec = bonds.stretch()
-    x = bonds.positions()
-    N = bonds.N.x.array
-    n = bonds.N.function_space.dofmap.index_map.size_local
-    parts = sim.comm.allgather((bonds.sigma[:n], N[:n], xi[:n], vec[:n], x[:n]))
-    s = np.concatenate([a[0] for a in parts])
-    order = np.argsort(s, kind="stable")
-    s = s[order]
-    Nn, xin, vecn, xn = (np.concatenate([a[k] for a in parts])[order] for k in (1, 2, 3, 4))
-    # one entry per material point: at a cell end the two DG1 values differ only where a
-    # bonded zone ends; the bonded side's (larger N) is kept, whatever the ranks' order
-    key = np.round(s, 12)
-    first = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
-    pick = np.array([a + int(np.argmax(Nn[a:b])) for a, b in
-                     zip(first, np.r_[first[1:], len(s)])], dtype=int)
-    s, Nn, xin, vecn, xn = s[pick], Nn[pick], xin[pick], vecn[pick], xn[pick]
-    bonded = contact_run(s, Nn > bonds.N_c)
-    out = {"t_s": sim.t, "dt_s": extra.get("dt", 0.0)}
-    if bonded.any():
-        xb = xn[bonded]
-        lc = float(xb[:, 0].max() - xb[:, 0].min())
-        # the peeling zone δ: one rule for every scene (physics.peeling_zone)
-        zone = peeling_zone(s, xn[:, 0], xin, Nn, bonded)
-        delta = zone.length
-        share = sim.kinetic_load.load(zone, sim.fluid_resultant())  # the paper's δ balance
-        ds = np.gradient(s)
-        force = np.where(bonded & (xin > 0), Nn * sim.setup.bond_stiffness * xin * ds, 0.0)
-        tilt = np.degrees(np.arctan2(np.abs(vecn[:, 1]), np.abs(vecn[:, 0])))
-        mean_tilt = float((force * tilt).sum() / force.sum()) if force.sum() > 0 else None
-    else:
-        lc, delta, mean_tilt, zone, share = 0.0, 0.0, None, None, None
-    nan = float("nan")
-    fx_b, fy_b = shell.bond_resultant()
-    ax, ay = _applied_fluid_resultant(shell)
-    unit = B / R**2 * w
-    tau = sim.tau  # the flow acting now (τ_w0 at t0 of a flow onset)
-    fr = sim.flow_result
-    out.update({
-        "contact_length_um": lc * R * 1e4,
-        "wall_contact_length_um": wall_contact_length(shell, sim.setup.bond_length) * R * 1e4,
-        "height_um": d["height"] * R * 1e4,
-        "width_um": d["width"] * R * 1e4, "shape_ratio": d["height"] / d["width"],
-        "tension_zone_um": delta * R * 1e4,
-        "tension_zone_ratio": delta / lc if lc > 0 else float("nan"),
-        "drag_force_dyn": fr.fx * tau * R * w, "lift_force_dyn": fr.fy * tau * R * w,
-        "torque_dyn_cm": fr.tz * tau * R**2 * w,
-        "bond_tilt_deg": float("nan") if mean_tilt is None else mean_tilt,
-        # the paper's δ-zone balance on this state, whatever the closure: the angle of the
-        # bond force resultant, the bonds in δ, their load and the stretch if they shared it
-        "bond_force_angle_deg": nan if share is None else share.angle_deg,
-        # the true stretch of the trailing bond (at P_c): Y(0) − L_b of Fig 8a
-        "edge_stretch_nm": nan if zone is None else float(xin[zone.first]) * R * 1e7,
-        "peeling_zone_bonds": nan if share is None else share.bonds,
-        "peeling_zone_load_dyn": nan if share is None else share.force,
-        "shared_stretch_nm": nan if share is None else share.stretch_cm * 1e7,
-        "bond_force_x_dyn": fx_b * unit, "bond_force_y_dyn": fy_b * unit,
-        "edge_density_ratio": sim.edge_density() / (sim.data.initial * R**2),
-        "area_error": d["area_error"],
-        "force_balance_residual": math.hypot(d["resultant_x"], d["resultant_y"])
-        / max(math.hypot(ax, ay), 1e-300),
-        "stretch_min": d.get("stretch_min", float("nan")),
-        "stretch_max": d.get("stretch_max", float("nan")),
-        "newton": extra.get("newton", 0), "cuts": extra.get("cuts", 0),
-        "interior_remeshes": extra.get("remeshes", 0),
-        "interior_quality": extra.get("quality", float("nan")),
-        "exterior_solves": sim.exterior_solves,
-    })
-    return out
 
 
 def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:

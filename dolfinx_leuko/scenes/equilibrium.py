@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
+from dolfinx_leuko.continuation import FLUID_FIELDS, ramp_fluid_load
 from dolfinx_leuko.coupling import conservative_fluid_force, fluid_traction_on_shell, shell_outline
 from dolfinx_leuko.geometry.channel import ChannelSizes
 from dolfinx_leuko.io.tables import provenance, write_csv, write_json, write_resolved
@@ -92,7 +93,7 @@ def solve_equilibrium(comm, p, contact_length: float, level: int = 1, edge: floa
 
     # 1. the drag on the initial shape, ramped in by continuation: the bonds resist it by
     #    tilting, a geometric stiffness that is nil at zero load (no damping helps there)
-    names = ("traction_n", "traction_t", "fluid_force")
+    names = FLUID_FIELDS
 
     def transfer(scale):
         """Follower traction fields plus the conservative correction (exact resultant)."""
@@ -102,22 +103,9 @@ def solve_equilibrium(comm, p, contact_length: float, level: int = 1, edge: floa
 
     res, nodes = flow_on(1)
     fluid = transfer(1.0)
+    ramp_fluid_load(shell, lambda f: shell.solve(context=f"equilibrium: drag ramp {f:.3g}",
+                                                 max_it=30))
     full = [shell.fields[n].x.array.copy() for n in names]
-    done, scale = 0.0, 1e-4
-    while done < 1.0:
-        target = min(1.0, scale)
-        snap = shell.snapshot()
-        for n, a in zip(names, full):
-            shell.fields[n].x.array[:] = target * a
-        try:
-            shell.solve(context=f"equilibrium: drag ramp {target:.3g}", max_it=30)
-            done = target
-            scale = min(1.0, 3.0 * target)
-        except SolverError:
-            shell.restore(snap)
-            scale = math.sqrt(max(done, 1e-8) * target)
-            if scale - done < 1e-9:
-                raise
     # 2. fixed point on the shape: flow around the current shape, shell under it
     old = full
     fluid_total = fluid

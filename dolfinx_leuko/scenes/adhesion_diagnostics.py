@@ -1,0 +1,109 @@
+"""The diagnostics of an adhesion state (docs/model.md §7.4): one row of ``history.csv``.
+
+Shape measures, the bonded contact L_c and the length touching the wall, the peeling zone δ
+(one rule, :mod:`dolfinx_leuko.physics.peeling_zone`) and the paper's δ-zone balance on the
+state (balance angle, bonds in δ, their load and shared stretch), the fluid's resultant and
+torque, the bonds' resultant and tilt, the conservation checks (area, force balance) and the
+solver's counters; CGS, lengths in µm.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from dolfinx_leuko.physics.peeling_zone import contact_run, peeling_zone
+
+
+def wall_contact_length(shell, bond_length: float) -> float:
+    """The length of the membrane touching the wall, bonded or not (units of R_c).
+
+    L_w = ∮ φ(y) |dx| with φ = 1 below the bond length L_b, 0 above 2 L_b and a smooth
+    (C¹) step between: the contact one sees, which grows as the flow presses the downstream
+    membrane onto the wall's repulsion (bonded or not yet bonded). Being a weighted integral over
+    the shape, it varies smoothly with the shape (and with the parameters, for fitting).
+    """
+    xs = shell.comm.bcast(shell.shape(), root=0)
+    x, y = xs[:, 1], xs[:, 2]
+    dx = np.abs(np.roll(x, -1) - x)
+    ym = 0.5 * (y + np.roll(y, -1))
+    z = np.clip((ym - bond_length) / bond_length, 0.0, 1.0)
+    return float(np.sum(dx * (1.0 - z * z * (3.0 - 2.0 * z))))
+
+
+def diagnostics(sim, extra: dict) -> dict:
+    """The diagnostics of the current state (docs/model.md §7.4; CGS, lengths in µm)."""
+    from dolfinx_leuko.scenes.equilibrium import _applied_fluid_resultant
+
+    shell, bonds = sim.shell, sim.bonds
+    R, B, w = sim.R, sim.B, sim.w
+    d = shell.diagnostics()
+    xi, vec = bonds.stretch()
+    x = bonds.positions()
+    N = bonds.N.x.array
+    n = bonds.N.function_space.dofmap.index_map.size_local
+    parts = sim.comm.allgather((bonds.sigma[:n], N[:n], xi[:n], vec[:n], x[:n]))
+    s = np.concatenate([a[0] for a in parts])
+    order = np.argsort(s, kind="stable")
+    s = s[order]
+    Nn, xin, vecn, xn = (np.concatenate([a[k] for a in parts])[order] for k in (1, 2, 3, 4))
+    # one entry per material point: at a cell end the two DG1 values differ only where a
+    # bonded zone ends; the bonded side's (larger N) is kept, whatever the ranks' order
+    key = np.round(s, 12)
+    first = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+    pick = np.array([a + int(np.argmax(Nn[a:b])) for a, b in
+                     zip(first, np.r_[first[1:], len(s)])], dtype=int)
+    s, Nn, xin, vecn, xn = s[pick], Nn[pick], xin[pick], vecn[pick], xn[pick]
+    bonded = contact_run(s, Nn > bonds.N_c)
+    out = {"t_s": sim.t, "dt_s": extra.get("dt", 0.0)}
+    if bonded.any():
+        xb = xn[bonded]
+        lc = float(xb[:, 0].max() - xb[:, 0].min())
+        # the peeling zone δ: one rule for every scene (physics.peeling_zone)
+        zone = peeling_zone(s, xn[:, 0], xin, Nn, bonded)
+        delta = zone.length
+        share = sim.kinetic_load.load(zone, sim.fluid_resultant())  # the paper's δ balance
+        ds = np.gradient(s)
+        force = np.where(bonded & (xin > 0), Nn * sim.setup.bond_stiffness * xin * ds, 0.0)
+        tilt = np.degrees(np.arctan2(np.abs(vecn[:, 1]), np.abs(vecn[:, 0])))
+        mean_tilt = float((force * tilt).sum() / force.sum()) if force.sum() > 0 else None
+    else:
+        lc, delta, mean_tilt, zone, share = 0.0, 0.0, None, None, None
+    nan = float("nan")
+    fx_b, fy_b = shell.bond_resultant()
+    ax, ay = _applied_fluid_resultant(shell)
+    unit = B / R**2 * w
+    tau = sim.tau  # the flow acting now (τ_w0 at t0 of a flow onset)
+    fr = sim.flow_result
+    out.update({
+        "contact_length_um": lc * R * 1e4,
+        "wall_contact_length_um": wall_contact_length(shell, sim.setup.bond_length) * R * 1e4,
+        "height_um": d["height"] * R * 1e4,
+        "width_um": d["width"] * R * 1e4, "shape_ratio": d["height"] / d["width"],
+        "tension_zone_um": delta * R * 1e4,
+        "tension_zone_ratio": delta / lc if lc > 0 else float("nan"),
+        "drag_force_dyn": fr.fx * tau * R * w, "lift_force_dyn": fr.fy * tau * R * w,
+        "torque_dyn_cm": fr.tz * tau * R**2 * w,
+        "bond_tilt_deg": float("nan") if mean_tilt is None else mean_tilt,
+        # the paper's δ-zone balance on this state, whatever the closure: the angle of the
+        # bond force resultant, the bonds in δ, their load and the stretch if they shared it
+        "bond_force_angle_deg": nan if share is None else share.angle_deg,
+        # the true stretch of the trailing bond (at P_c): Y(0) − L_b of Fig 8a
+        "edge_stretch_nm": nan if zone is None else float(xin[zone.first]) * R * 1e7,
+        "peeling_zone_bonds": nan if share is None else share.bonds,
+        "peeling_zone_load_dyn": nan if share is None else share.force,
+        "shared_stretch_nm": nan if share is None else share.stretch_cm * 1e7,
+        "bond_force_x_dyn": fx_b * unit, "bond_force_y_dyn": fy_b * unit,
+        "edge_density_ratio": sim.edge_density() / (sim.data.initial * R**2),
+        "area_error": d["area_error"],
+        "force_balance_residual": math.hypot(d["resultant_x"], d["resultant_y"])
+        / max(math.hypot(ax, ay), 1e-300),
+        "stretch_min": d.get("stretch_min", float("nan")),
+        "stretch_max": d.get("stretch_max", float("nan")),
+        "newton": extra.get("newton", 0), "cuts": extra.get("cuts", 0),
+        "interior_remeshes": extra.get("remeshes", 0),
+        "interior_quality": extra.get("quality", float("nan")),
+        "exterior_solves": sim.exterior_solves,
+    })
+    return out
