@@ -216,3 +216,19 @@ def test_paper_rotation_makes_the_cytoplasm_viscosity_irrelevant(tmp_path):
         for ra, rb in zip(ha, hb):
             for k in ("shape_ratio", "height_um", "contact_length_um", "edge_density_ratio"):
                 assert float(ra[k]) == pytest.approx(float(rb[k]), rel=1e-7), k
+
+
+def test_a_bad_model_option_is_one_line_naming_it():
+    """A [model] value outside its choices stops with one line: where it came from, the key
+    and the allowed values; a mistyped key gets the closest one."""
+    from dolfinx_leuko.scene import SceneError, load_scene
+    from dolfinx_leuko.scenes import adhesion
+
+    with pytest.raises(SceneError) as e:
+        adhesion.validate(load_scene(None, ["model.kinetic_load=paper"]))
+    msg = str(e.value)
+    assert "\n" not in msg and "--set model.kinetic_load=paper" in msg
+    assert "'paper_shared'" in msg and "'paper_profile'" in msg
+    with pytest.raises(SceneError) as e:
+        adhesion.validate(load_scene(None, ["model.kinetic_lod=local"]))
+    assert "did you mean 'kinetic_load'" in str(e.value)

@@ -161,7 +161,7 @@ def model_options(scene: Scene) -> ModelOptions:
     try:
         return ModelOptions.model_validate(scene.model)
     except Exception as e:
-        raise SceneError(describe_error(e, f"{scene.source} [model]")) from None
+        raise SceneError(describe_error(e, scene.source)) from None
 
 
 def _tables(scene: Scene) -> AdhesionTables:
