@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 from dolfinx_leuko import __version__
+from dolfinx_leuko.log import logger
 from dolfinx_leuko.params import ParameterError, table
 from dolfinx_leuko.scene import SceneError, load_scene
 
@@ -139,8 +140,9 @@ def cmd_run(args) -> int:
         if comm.rank == 0:
             print(json.dumps(report, indent=2, default=str))
         return 0
-    scenes.run(scene, out, comm, resume=args.resume)
-    return 0
+    summary = scenes.run(scene, out, comm, resume=args.resume)
+    # stopped by a signal (its checkpoint written): the shell's 128 + signal number
+    return {"SIGINT": 130, "SIGTERM": 143}.get(summary.get("interrupted") or "", 0)
 
 
 def cmd_study(args) -> int:
@@ -191,11 +193,16 @@ def build_parser() -> argparse.ArgumentParser:
                             "flow (Dong et al. 1999). ./leuko COMMAND runs the same commands "
                             "in the environment it builds.")
     ap.add_argument("--version", action="version", version=VERSION)
+    talk = Parser(add_help=False)  # -q/-v, after the command as before it
+    talk.add_argument("-q", "--quiet", action="count", default=0,
+                      help="only warnings and errors (no progress)")
+    talk.add_argument("-v", "--verbose", action="count", default=0,
+                      help="also the solvers' details (step cuts, Newton failures)")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND",
                             parser_class=Parser)
     np_help = "run on N MPI ranks (mpirun -n N)"
 
-    run = sub.add_parser("run", help="run a scene (default: the default scene)",
+    run = sub.add_parser("run", parents=[talk], help="run a scene (default: the default scene)",
                          allow_abbrev=False)
     run.add_argument("scene", nargs="?", help="scene TOML file")
     run.add_argument("--np", type=_ranks, metavar="N", help=np_help)
@@ -206,8 +213,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--resume", metavar="DIR",
                      help="continue the run in DIR from its last checkpoint")
 
-    study = sub.add_parser("study", help="run a parameter study (a sweep of scenes)",
-                           allow_abbrev=False)
+    study = sub.add_parser("study", parents=[talk], allow_abbrev=False,
+                           help="run a parameter study (a sweep of scenes)")
     study.add_argument("study", help="study TOML file")
     study.add_argument("--np", type=_ranks, metavar="N", help=np_help)
     study.add_argument("--out", help="output folder (default results/<study name>)")
@@ -219,20 +226,20 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--dry-run", action="store_true",
                        help="list the scenes, run none; writes no file")
 
-    bench = sub.add_parser("bench", help="run a benchmark ('list' shows them)",
+    bench = sub.add_parser("bench", parents=[talk], help="run a benchmark ('list' shows them)",
                            allow_abbrev=False)
     bench.add_argument("name")
     bench.add_argument("--np", type=_ranks, metavar="N", help=np_help)
     bench.add_argument("--out")
     bench.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
 
-    report = sub.add_parser("report", help="the paper's numbers beside ours (Markdown, HTML)",
-                            allow_abbrev=False)
+    report = sub.add_parser("report", parents=[talk], allow_abbrev=False,
+                            help="the paper's numbers beside ours (Markdown, HTML)")
     report.add_argument("folders", nargs="+", help="run or study folders to read")
     report.add_argument("--out", default="results/report",
                         help="where report.md and report.html go (default results/report)")
-    fit = sub.add_parser("fit", help="fit parameters to measured L_c(t) (and H_c/W_c(t))",
-                         allow_abbrev=False)
+    fit = sub.add_parser("fit", parents=[talk], allow_abbrev=False,
+                         help="fit parameters to measured L_c(t) (and H_c/W_c(t))")
     fit.add_argument("data", help="CSV: t_s, contact_length_um and/or shape_ratio")
     fit.add_argument("--params", default="cytoplasm_viscosity,bending_stiffness",
                      help="parameters to fit (comma separated registry keys)")
@@ -275,7 +282,7 @@ def cmd_fit(args) -> int:
     res = run_fit(Path(args.data), names, Path(args.out), args.scene, start, args.set,
                   args.max_evaluations)
     if _comm().rank == 0:
-        print(f"leuko: fit after {res.evaluations} runs: {report_line(res)} -> {args.out}")
+        logger.info(f"fit after {res.evaluations} runs: {report_line(res)} -> {args.out}")
     return 0
 
 
@@ -288,7 +295,7 @@ def cmd_report(args) -> int:
         raise UsageError(f"report: no such folder: {', '.join(missing)}")
     if _comm().rank == 0:
         path = write(Path(args.out), [Path(f) for f in args.folders])
-        print(f"leuko: report -> {path} (and report.html)")
+        logger.info(f"report -> {path} (and report.html)")
     return 0
 
 
@@ -361,6 +368,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "help":
         print(ap.format_help(), end="")
         return 0
+    from dolfinx_leuko import log
+
+    log.configure(getattr(args, "verbose", 0) - getattr(args, "quiet", 0))
     np_ = getattr(args, "np", None)
     if np_ is not None:
         size = _launched_size()

@@ -213,16 +213,16 @@ class ViscousCoupling:
         """The operator kept for reuse (rank 0), for a checkpoint."""
         if self.comm.rank != 0 or self._x_D is None:
             return {}
-        return {"coupling_x_D": self._x_D, "coupling_cols": self._cols,
-                "coupling_Kc": self._Kc, "coupling_builds": self.operator_builds}
+        return {"coupling_x_D": self._x_D, "coupling_Kc": self._Kc,
+                "coupling_builds": self.operator_builds}
 
     def restore(self, st: dict) -> None:
         """Put back :meth:`state` (the interior mesh is restored by its own state)."""
         if self.comm.rank == 0 and "coupling_x_D" in st:
-            self._x_D, self._cols = st["coupling_x_D"], st["coupling_cols"]
-            self._Kc = st["coupling_Kc"]
+            self._x_D, self._Kc = st["coupling_x_D"], st["coupling_Kc"]
             self.operator_builds = int(st["coupling_builds"])
-            self._condense(self.interior.condensed())
+            # the columns in this partition's numbering (the checkpoint's may be another's)
+            self._cols = self._condense(self.interior.condensed())[0]
 
     # -- the hooks of newton_block ----------------------------------------------------------
     def add_residual(self, b: PETSc.Vec) -> None:

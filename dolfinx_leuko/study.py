@@ -38,6 +38,7 @@ from mpi4py import MPI
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from dolfinx_leuko.log import logger
 from dolfinx_leuko.scene import SceneError, apply_overrides, load_scene_data, read_toml
 
 PLOTTED = ("drag_force_dyn", "torque_dyn_cm", "peak_cell_shear_ratio",
@@ -166,8 +167,8 @@ def run_study(path: Path, out: Path, overrides: list[str] | None = None,
     for spec in study.plot:
         plot_spec(out, rows, spec)
     failed = [r for r in rows if r["error"]]
-    print(f"leuko: study '{study.name or path.stem}': {len(rows)} scene(s), {len(failed)} "
-          f"failed, on {ngroups} group(s) of {size} rank(s) -> {out / 'study.csv'}", flush=True)
+    logger.info(f"study '{study.name or path.stem}': {len(rows)} scene(s), {len(failed)} "
+                f"failed, on {ngroups} group(s) of {size} rank(s) -> {out / 'study.csv'}")
     return rows
 
 

@@ -60,7 +60,7 @@ def test_resume_of_a_finished_run_changes_nothing(finished):
     from dolfinx_leuko.scene import load_scene
     from dolfinx_leuko.scenes import adhesion as A
 
-    st = read_checkpoint(full, MPI.COMM_SELF)
+    st, _ = read_checkpoint(full, MPI.COMM_SELF)
     for sets, done in (([], True), (['time.end="0.05 s"'], False)):
         sc = load_scene(full / "scene_input.toml", sets)
         tab = A._tables(sc)
@@ -121,3 +121,38 @@ def test_resumed_plots_are_those_of_the_whole_run(tmp_path, monkeypatch):
     for f in ("exterior_velocity.bp", "exterior_pressure.bp", "interior_velocity.bp"):
         ta, tb = vtx_times(tmp_path / "full" / "fields" / f), vtx_times(part / "fields" / f)
         assert tb == pytest.approx(ta, abs=1e-12) and len(ta) >= 2, f
+
+
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])
+def test_a_signal_writes_a_checkpoint_and_says_how_to_resume(tmp_path, sig):
+    """SIGTERM (a job's time limit) or Ctrl-C: the run stops after the step it is in, writes
+    its checkpoint and summary, names the signal, says how to go on, exits 128 + signal; the
+    checkpoint holds the last step of history.csv (nothing computed is lost)."""
+    import json
+    import signal
+    import time
+
+    import pandas as pd
+
+    (tmp_path / "s.toml").write_text(SCENE.replace('end = "0.02 s"', 'end = "5 s"'))
+    p = subprocess.Popen([sys.executable, "-m", "dolfinx_leuko", "run", "s.toml", "--out",
+                          "run"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    hist = tmp_path / "run" / "history.csv"
+    deadline = time.time() + 600
+    while time.time() < deadline and p.poll() is None:
+        if hist.exists() and len(hist.read_text().splitlines()) >= 4:  # t0 and 2 steps
+            break
+        time.sleep(0.2)
+    assert p.poll() is None, p.communicate()[1][-2000:]
+    p.send_signal(getattr(signal, sig))
+    out, err = p.communicate(timeout=600)
+    assert p.returncode == 128 + getattr(signal, sig), err[-2000:]
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["interrupted"] == sig and summary["stopped"].startswith(f"interrupted by {sig}")
+    assert "go on with ./leuko run --resume run " in out  # the folder as given
+    info = json.loads((tmp_path / "run" / "checkpoint" / "info.json").read_text())
+    rows = pd.read_csv(hist)
+    assert info["t_s"] == pytest.approx(rows["t_s"].iloc[-1], abs=1e-12)
+    assert info["step"] == summary["steps"] == len(rows) - 1 >= 2
+    assert info["t_s"] < 5.0

@@ -113,6 +113,9 @@ def test_png_shows_the_shear_flow_and_the_cell(tmp_path):
 
 def test_render_failure_is_one_line(tmp_path, capsys):
     """Writer renders at t0 and t_p only, and a failure is reported, not raised."""
+    from dolfinx_leuko import log
+
+    log.configure()  # the command line's lines, on the captured stdout
     w = Writer(tmp_path, None, MPI.COMM_SELF)
     sim = SimpleNamespace(t=0.0, R=4e-4, tstar=1.0, comm=MPI.COMM_SELF, flow=None,
                           p=SimpleNamespace(wall_shear_stress=6.0, cytoplasm_viscosity=100.0))

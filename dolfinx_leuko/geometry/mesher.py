@@ -41,7 +41,8 @@ def to_dolfinx(build: Callable, comm: MPI.Comm, order: int, tags: dict[str, int]
     hit = False
     error = None
     if comm.rank == 0:
-        gmsh.initialize(["-noenv"], readConfigFiles=False)
+        # interruptible=False: gmsh would reset SIGINT to its default (see interrupt.py)
+        gmsh.initialize(["-noenv"], readConfigFiles=False, interruptible=False)
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.option.setNumber("General.NumThreads", 1)
         try:

@@ -9,10 +9,11 @@
   at the end.
 - ``render_t0.png``, ``render_tp.png``: the speed of the blood and of the cytoplasm near the
   cell at t0 and t_p, the membrane and streamlines (:mod:`dolfinx_leuko.io.renders`).
-- ``checkpoint/``: one ``.npz`` per rank (the shell's unknowns and fields, bonds, anchors,
-  the interior mesh, the clock), written atomically; ``./leuko run --resume DIR`` continues
-  from it on the same number of ranks. ``checkpoint/snapshots/``: the shapes and bond
-  profiles the plots may draw (a resumed run draws them from the whole run).
+- ``checkpoint/``: ``state.npz`` (the shell's unknowns and fields, bonds, anchors, the
+  interior mesh, the clock; :mod:`dolfinx_leuko.io.checkpoint`), written atomically;
+  ``./leuko run --resume DIR`` continues from it on any number of ranks.
+  ``checkpoint/snapshots/``: the shapes and bond profiles the plots may draw (a resumed run
+  draws them from the whole run).
 """
 
 from __future__ import annotations
@@ -21,12 +22,12 @@ import csv
 import json
 import math
 import os
-import time
 from pathlib import Path
 
 import numpy as np
 
 from dolfinx_leuko.io.tables import write_csv
+from dolfinx_leuko.log import logger
 
 
 class Writer:
@@ -74,7 +75,8 @@ class Writer:
     def _snapshot(self, step: int, t: float, shape, gap, t_p) -> None:
         """Keep a step's shape and bond profile (rank 0), in memory and in
         ``checkpoint/snapshots/`` (a resumed run draws its plots from the whole run); only
-        the states a plot may still draw are kept (:func:`plotted_states`)."""
+        the states a plot may still draw are kept (:func:`plotted_states`).
+        """
         d = self.out / SNAPSHOTS
         d.mkdir(parents=True, exist_ok=True)
         tmp = d / f".step_{step:06d}.tmp.npz"
@@ -88,7 +90,8 @@ class Writer:
 
     def _prune_snapshots(self) -> None:
         """Delete the snapshot files no plot will draw (at a checkpoint: a run resumed from
-        it finds every state it may draw, whatever end it is given)."""
+        it finds every state it may draw, whatever end it is given).
+        """
         keep = set(self._snapshot_steps)
         for f in (self.out / SNAPSHOTS).glob("step_*.npz"):
             if int(f.stem.split("_")[1]) not in keep:
@@ -145,7 +148,7 @@ class Writer:
                 sim.flow.write_fields(d / "exterior.bp", t=sim.t, **self._series("exterior"))
             except Exception as e:  # a field file is not worth a run
                 if self.comm.rank == 0:
-                    print(f"leuko: exterior fields not written ({e})", flush=True)
+                    logger.warning(f"exterior fields not written ({e})")
         v = sim.coupling.boundary_velocity() if sim.coupling.dt else None  # collective
         u = None
         R_um = sim.R * 1e4
@@ -157,7 +160,7 @@ class Writer:
                                    units="um/s", length=R_um, length_unit="um",
                                    value=sim.R / sim.tstar * 1e4, **self._series("interior"))
                 except Exception as e:  # a field file is not worth a run
-                    print(f"leuko: interior fields not written ({e})", flush=True)
+                    logger.warning(f"interior fields not written ({e})")
         self._vtx_t = sim.t
         xs = sim.shell.shape()
         self._render(sim, label, u, xs)
@@ -175,7 +178,8 @@ class Writer:
 
     def _series(self, key: str) -> dict:
         """How the next step of a VTX series is written: the first one of a run starts the
-        file anew, of a resumed run drops the steps after its checkpoint; then appended."""
+        file anew, of a resumed run drops the steps after its checkpoint; then appended.
+        """
         if key in self._started:
             return {"append": True}
         self._started.add(key)
@@ -209,28 +213,18 @@ class Writer:
             render_state(self.out / f"render_{name}.png", sim, u, xs, title)
         except Exception as e:  # a picture is not worth a run
             if self.comm.rank == 0:
-                print(f"leuko: render not written ({e})", flush=True)
+                logger.warning(f"render not written ({e})")
 
     # -- checkpoints ------------------------------------------------------------------------
     def checkpoint(self, sim) -> None:
-        """checkpoint/rank<r>.npz (atomic), and checkpoint/info.json on rank 0."""
-        d = self.out / "checkpoint"
-        if self.comm.rank == 0:
-            d.mkdir(parents=True, exist_ok=True)
-        self.comm.barrier()
-        st = sim.state()
-        st = {k: (np.array(np.nan) if v is None else np.asarray(v)) for k, v in st.items()}
-        path = d / f"rank{self.comm.rank}.npz"
-        tmp = d / f".rank{self.comm.rank}.tmp.npz"
-        np.savez(tmp, **st, next_fields=self.next_fields, field_count=self.field_count,
-                 tp_written=self._tp_written)
-        os.replace(tmp, path)
-        self.comm.barrier()
+        """checkpoint/state.npz and info.json (:mod:`dolfinx_leuko.io.checkpoint`)."""
+        from dolfinx_leuko.io import checkpoint
+
+        st = dict(sim.state(), next_fields=self.next_fields, field_count=self.field_count,
+                  tp_written=self._tp_written)
+        checkpoint.write(self.out / "checkpoint", self.comm, st, sim.functions())
         if self.comm.rank == 0:
             self._prune_snapshots()
-            (d / "info.json").write_text(json.dumps(
-                {"ranks": self.comm.size, "t_s": sim.t, "step": sim.step,
-                 "written": time.strftime("%Y-%m-%d %H:%M:%S")}, indent=2))
 
     def resume(self, st: dict) -> None:
         """Continue the field numbering and the history of a checkpointed run."""
@@ -310,7 +304,8 @@ class Writer:
 
     def plots(self) -> dict:
         """Fig 4a-like shapes, Fig 9-like time courses, Fig 8-like peeling-zone profiles
-        (rank 0); returns what each figure drew (:func:`adhesion_plots.plot_all`)."""
+        (rank 0); returns what each figure drew (:func:`adhesion_plots.plot_all`).
+        """
         from dolfinx_leuko.io.adhesion_plots import plot_all, title_of
 
         return plot_all(self.out, self.rows, self.snapshots, self.sim,
@@ -345,8 +340,11 @@ def plotted_states(times: list[float], t_p: float | None) -> list[int]:
     return sorted(keep)
 
 
-def read_checkpoint(folder: Path, comm) -> dict:
-    """This rank's checkpoint from a run folder (or its checkpoint/ subfolder)."""
+def read_checkpoint(folder: Path, comm) -> tuple[dict, dict]:
+    """The checkpoint of a run folder (or of its checkpoint/ subfolder), on any rank count:
+    (scalars and rank 0's arrays, the gathered shell functions).
+    """
+    from dolfinx_leuko.io import checkpoint
     from dolfinx_leuko.scene import SceneError
 
     folder = Path(folder)
@@ -354,20 +352,12 @@ def read_checkpoint(folder: Path, comm) -> dict:
     info = d / "info.json"
     if not info.exists():
         raise SceneError(f"--resume {folder}: no checkpoint there (expected {info})")
-    ranks = json.loads(info.read_text())["ranks"]
-    if ranks != comm.size:
-        raise SceneError(f"--resume {folder}: the checkpoint was written on {ranks} ranks; "
-                         f"resume it with --np {ranks} (this run has {comm.size})")
-    with np.load(d / f"rank{comm.rank}.npz", allow_pickle=False) as z:
-        st = {k: z[k] for k in z.files}
-    out = {}
-    for k, v in st.items():
-        if v.ndim == 0:
-            val = v.item()
-            out[k] = None if isinstance(val, float) and np.isnan(val) else val
-        else:
-            out[k] = v
-    return out
+    fmt = json.loads(info.read_text()).get("format", 1)
+    if fmt != checkpoint.FORMAT or not (d / "state.npz").exists():
+        raise SceneError(f"--resume {folder}: the checkpoint is of format {fmt} (one file per "
+                         f"rank, dolfinx_leuko 0.1); this version reads format "
+                         f"{checkpoint.FORMAT}: run the scene again")
+    return checkpoint.read(d)
 
 
 def finished(resume: Path, st: dict, r: dict, comm) -> dict | None:
@@ -400,32 +390,3 @@ def finished(resume: Path, st: dict, r: dict, comm) -> dict | None:
     else:
         return None
     return summary if t >= end - 1e-12 else None
-
-
-def progress(comm, tty: bool):
-    """A progress callback: a rich bar on a terminal, a line every 10 s otherwise."""
-    if comm.rank != 0:
-        return lambda *a: None
-    state = {"last": 0.0, "bar": None}
-    if tty:
-        from rich.progress import Progress, TextColumn, TimeElapsedColumn
-
-        bar = Progress(TextColumn("{task.description}"), TimeElapsedColumn())
-        task = bar.add_task("adhesion", total=None)
-        bar.start()
-        state["bar"] = (bar, task)
-
-    def update(t, dt, lc, tp):
-        if t is None:
-            if state["bar"] is not None:
-                state["bar"][0].stop()
-            return
-        msg = (f"t = {t:.4f} s  dt = {dt:.2e} s  L_c = {lc:.3f} um  t_p = "
-               f"{'-' if tp is None else f'{tp:.4f} s'}")
-        if state["bar"] is not None:
-            state["bar"][0].update(state["bar"][1], description=msg)
-        elif time.perf_counter() - state["last"] > 10.0:
-            state["last"] = time.perf_counter()
-            print(f"leuko: {msg}", flush=True)
-
-    return update

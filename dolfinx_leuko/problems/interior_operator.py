@@ -126,7 +126,8 @@ class InteriorOperator:
         import gmsh
 
         pts = np.asarray(points, dtype=float)
-        gmsh.initialize(["-noenv"], readConfigFiles=False)
+        # interruptible=False: gmsh would reset SIGINT to its default (see interrupt.py)
+        gmsh.initialize(["-noenv"], readConfigFiles=False, interruptible=False)
         try:
             gmsh.option.setNumber("General.Terminal", 0)
             gmsh.option.setNumber("General.NumThreads", 1)

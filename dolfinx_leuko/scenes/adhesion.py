@@ -60,8 +60,11 @@ from dolfinx_leuko.continuation import ramp_fluid_load
 from dolfinx_leuko.coupling import conservative_fluid_force, fluid_traction_on_shell, shell_outline
 from dolfinx_leuko.geometry.shapes import ShapeError
 from dolfinx_leuko.interior_coupling import ViscousCoupling
+from dolfinx_leuko.interrupt import stop_on_signal
 from dolfinx_leuko.io import adhesion_output as out_io
+from dolfinx_leuko.io.progress import RunProgress
 from dolfinx_leuko.io.tables import provenance, write_json, write_resolved
+from dolfinx_leuko.log import logger
 from dolfinx_leuko.params import ParameterError, quantity
 from dolfinx_leuko.physics.peeling_zone import centroid_x
 from dolfinx_leuko.problems.interior_operator import InteriorOperator
@@ -76,7 +79,6 @@ from dolfinx_leuko.solvers import SolverError
 NEWTON_ATOL = 1e-9
 # The circle start: the fraction of the fluid load applied elastically at 0+ to tilt the bonds
 PRELOAD = 1e-3
-DEBUG = bool(os.environ.get("LEUKO_DEBUG"))
 
 
 class AdhesionTables(BaseModel):
@@ -223,6 +225,7 @@ class Adhesion:
         self.end: float | None = r["end"] if r["end"] is not None else r["limit"]
         self.end_from_tp = False
         self.detached = None
+        self.interrupted: str | None = None  # the signal that stopped the run
         self.N_edge_prev = None
         self.zone0 = -0.5 * self.setup.zone_length  # the trailing end at t0 (σ)
         self.timing = {"equilibrium": self.t0_seconds, "interior": 0.0, "shell": 0.0,
@@ -232,11 +235,15 @@ class Adhesion:
     def _shape(self) -> np.ndarray:
         return self.comm.bcast(self.shell.shape(), root=0)[:, 1:]
 
+    def functions(self) -> dict:
+        """The shell's distributed unknowns and fields, by the name a checkpoint gives them."""
+        out = {f"w{k}": f for k, f in enumerate(self.shell.w)}
+        out.update({f"field_{k}": f for k, f in self.shell.fields.items()})
+        return out
+
     def state(self) -> dict:
-        """Everything a resumed run needs (this rank's part)."""
-        st = {f"w{k}": f.x.array.copy() for k, f in enumerate(self.shell.w)}
-        st.update({f"field_{k}": f.x.array.copy() for k, f in self.shell.fields.items()})
-        st.update(t=self.t, dt=self.dt, step=self.step, x_flow=self.x_flow,
+        """The scalars and rank 0's arrays a resumed run needs (with :meth:`functions`)."""
+        st = dict(t=self.t, dt=self.dt, step=self.step, x_flow=self.x_flow,
                   exterior_solves=self.exterior_solves, t_p=self.t_p,
                   N_edge_prev=self.N_edge_prev, flow_fx=self.flow_result.fx,
                   flow_fy=self.flow_result.fy, flow_tz=self.flow_result.tz)
@@ -245,12 +252,12 @@ class Adhesion:
             st.update(self.coupling.state())
         return st
 
-    def restore(self, st: dict) -> None:
-        """Put back a :meth:`state` (same number of ranks)."""
-        for k, f in enumerate(self.shell.w):
-            f.x.array[:] = st[f"w{k}"]
-        for k, f in self.shell.fields.items():
-            f.x.array[:] = st[f"field_{k}"]
+    def restore(self, st: dict, functions: dict) -> None:
+        """Put back a :meth:`state` and the gathered :meth:`functions` (any rank count)."""
+        from dolfinx_leuko.io.checkpoint import scatter_function
+
+        for name, f in self.functions().items():
+            scatter_function(f, *functions[name], name)
         self.t, self.dt, self.step = float(st["t"]), float(st["dt"]), int(st["step"])
         self.x_flow = st["x_flow"]
         self.exterior_solves = int(st["exterior_solves"])
@@ -291,7 +298,8 @@ class Adhesion:
         """The shell and cytoplasm over the step: one Newton solve, or with ``ramp`` the fluid
         load ramped in by continuation within the step (:func:`ramp_fluid_load`, at most 8
         cuts), as when the flow is applied to the bonded circle. The last solve is the step
-        under the full load either way."""
+        under the full load either way.
+        """
         shell = self.shell
         if not ramp:
             return shell.solve(context=context, max_it=25, atol=NEWTON_ATOL)
@@ -301,7 +309,8 @@ class Adhesion:
     def advance(self, ramp: bool = False) -> dict:
         """One accepted step (Δt cut on failure); returns the step's solver info.
 
-        ``ramp``: the fluid load ramped in within the step (:meth:`_solve_step`)."""
+        ``ramp``: the fluid load ramped in within the step (:meth:`_solve_step`).
+        """
         bonds, shell = self.bonds, self.shell
         tab, r = self.tab, self.r
         if self.N_edge_prev is None:
@@ -338,8 +347,8 @@ class Adhesion:
                                       f"step (limit {2 * r['shape_tol'] * 1e7:.3g} nm)")
             except SolverError as err:
                 reasons.append(str(err)[:160])
-                if DEBUG and self.comm.rank == 0:
-                    print(f"leuko: step cut (dt = {dt:.3g} s): {str(err)[:400]}", flush=True)
+                if self.comm.rank == 0:
+                    logger.debug(f"step cut (dt = {dt:.3g} s): {str(err)[:400]}")
                 shell.restore(snap)
                 bonds.N.x.array[:] = N_old
                 bonds.anchor.x.array[:] = anchors
@@ -450,14 +459,14 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
     st = None
     if resume is not None:
         # before anything expensive: the checkpoint (its ranks checked), a finished run
-        st = out_io.read_checkpoint(Path(resume), comm)
+        st, functions = out_io.read_checkpoint(Path(resume), comm)
         done = out_io.finished(Path(resume), st, r, comm)
         if done is not None:
             if rank0:
                 tp = done.get("peeling_time_s")
-                print(f"leuko: the run in {resume} is complete (t = {float(st['t']):.6g} s, "
-                      f"its end; t_p = {'-' if tp is None else f'{tp:.6g} s'}): nothing to "
-                      f"do, nothing written", flush=True)
+                logger.info(f"the run in {resume} is complete (t = {float(st['t']):.6g} s, "
+                            f"its end; t_p = {'-' if tp is None else f'{tp:.6g} s'}): "
+                            f"nothing to do, nothing written")
             return done
     if rank0:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -466,9 +475,9 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
 
             data = {k: v for k, v in scene.model_dump().items() if k != "source" and v}
             (out_dir / "scene_input.toml").write_text(to_toml(data))
-        print(f"leuko: adhesion scene '{scene.name}': tau_w = {p.wall_shear_stress:g} dyn/cm^2,"
-              f" mu_c = {p.cytoplasm_viscosity:g} P, L_c0 = {r['contact_length'] * 1e4:g} um",
-              flush=True)
+        logger.info(f"adhesion scene '{scene.name}': tau_w = {p.wall_shear_stress:g} "
+                    f"dyn/cm^2, mu_c = {p.cytoplasm_viscosity:g} P, L_c0 = "
+                    f"{r['contact_length'] * 1e4:g} um")
     model = model_options(scene)
     try:
         sim = Adhesion(comm, p, tab, r, model=model)
@@ -483,11 +492,10 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
     writer = out_io.Writer(out_dir, sim, comm, fields_every=r["fields_every"], name=scene.name)
     if resume is not None:
         sim.start_flow()  # the flow after an onset; its state is then overwritten
-        sim.restore(st)
+        sim.restore(st, functions)
         writer.resume(st)
         if rank0:
-            print(f"leuko: resumed from {resume} at t = {sim.t:.6g} s (step {sim.step})",
-                  flush=True)
+            logger.info(f"resumed from {resume} at t = {sim.t:.6g} s (step {sim.step})")
     else:
         if model.start == "circle":
             # t0 = 0+: the flow acts on the bonded circle; the bonds balance it only once the
@@ -501,44 +509,21 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
     stopped = ""
     # under mpirun stdout is a pseudo-terminal even when redirected: lines, not a bar
     tty = sys.stdout.isatty() and "OMPI_COMM_WORLD_SIZE" not in os.environ
-    progress = out_io.progress(comm, tty)
+    progress = RunProgress(comm, tty, r["after_peeling"], r["limit"])
     try:
-        while sim.step < tab.max_steps:
-            if sim.t_p is not None and r["end"] is None and not sim.end_from_tp:
-                sim.end = min(sim.t_p + r["after_peeling"], r["limit"] or math.inf)
-                sim.end_from_tp = True
-            if sim.end is not None and sim.t >= sim.end - 1e-12:
-                if sim.t_p is None and r["end"] is None:
-                    stopped = f"t_p not reached by time.limit = {r['limit']:g} s"
-                break
-            info = sim.advance()
-            c = time.perf_counter()
-            diag = diagnostics(sim, info)
-            sim.timing["diagnostics"] += time.perf_counter() - c
-            sim.refresh_exterior()
-            if info["cut_reasons"] and rank0 and DEBUG:
-                print("leuko: step cut:", *info["cut_reasons"], sep="\n  ", flush=True)
-            c = time.perf_counter()
-            writer.record(diag, sim)
-            if sim.step % tab.checkpoint_every == 0:
-                writer.checkpoint(sim)
-            sim.timing["output"] += time.perf_counter() - c
-            progress(sim.t, info["dt"], diag["contact_length_um"], sim.t_p)
-            if diag["contact_length_um"] <= 0.0:
-                sim.detached = sim.t
-                break
-        else:
-            stopped = f"stopped after time.max_steps = {tab.max_steps} steps at t = {sim.t:g} s"
+        with stop_on_signal() as stop:
+            stopped = _time_loop(sim, tab, r, writer, progress, stop)
     except SolverError as err:
         stopped = f"{err}"
         if rank0:
-            print(f"leuko: the run stopped: {err}", flush=True)
+            logger.warning(f"the run stopped: {err}")
     finally:
-        progress(None, None, None, None)
+        progress.close()
     writer.checkpoint(sim)
     writer.fields(sim, "end", force=True)
     summary = writer.summary(sim, stopped, time.perf_counter() - wall0, p)
     summary.update(scene=scene.name, kind="adhesion", onset_from_dyn_cm2=r["onset_from"],
+                   interrupted=sim.interrupted,
                    model=model.model_dump(),
                    parameters=p.values,
                    provenance=provenance(), timing_s=sim.timing)
@@ -548,11 +533,48 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
     if rank0:
         writer.plots()
         tp = summary["peeling_time_s"]
-        print(f"leuko: t_p = {tp if tp is None else round(tp, 4)} s, L_c(t0) = "
-              f"{summary['contact_length_t0_um']:.3f} um, L_c(t_p) = "
-              f"{summary['contact_length_tp_um']} um, {summary['steps']} steps, "
-              f"{summary['wall_time_s']:.1f} s -> {out_dir}", flush=True)
+        logger.info(f"t_p = {tp if tp is None else round(tp, 4)} s, L_c(t0) = "
+                    f"{summary['contact_length_t0_um']:.3f} um, L_c(t_p) = "
+                    f"{summary['contact_length_tp_um']} um, {summary['steps']} steps, "
+                    f"{summary['wall_time_s']:.1f} s -> {out_dir}")
+    if sim.interrupted and rank0:
+        again = f" --np {comm.size}" if comm.size > 1 else ""
+        logger.warning(f"{stopped}: the checkpoint is in {out_dir}; go on with "
+                       f"./leuko run --resume {out_dir}{again} (any number of ranks)")
     sim.coupling.destroy()
     sim.shell.destroy()
     sim.flow.flow.destroy()
     return summary
+
+
+def _time_loop(sim: Adhesion, tab: AdhesionTables, r: dict, writer, progress, stop) -> str:
+    """Steps to the end (t_p + after_peeling, time.end), detachment, a signal or max_steps;
+    returns why the run stopped early ("" when it did not)."""
+    while sim.step < tab.max_steps:
+        if sim.t_p is not None and r["end"] is None and not sim.end_from_tp:
+            sim.end = min(sim.t_p + r["after_peeling"], r["limit"] or math.inf)
+            sim.end_from_tp = True
+        if sim.end is not None and sim.t >= sim.end - 1e-12:
+            if sim.t_p is None and r["end"] is None:
+                return f"t_p not reached by time.limit = {r['limit']:g} s"
+            return ""
+        info = sim.advance()
+        c = time.perf_counter()
+        diag = diagnostics(sim, info)
+        sim.timing["diagnostics"] += time.perf_counter() - c
+        sim.refresh_exterior()
+        if info["cut_reasons"] and sim.comm.rank == 0:
+            logger.debug("step cut: " + "\n  ".join(info["cut_reasons"]))
+        c = time.perf_counter()
+        writer.record(diag, sim)
+        if sim.step % tab.checkpoint_every == 0:
+            writer.checkpoint(sim)
+        sim.timing["output"] += time.perf_counter() - c
+        progress.update(sim, info["dt"], diag["contact_length_um"])
+        if diag["contact_length_um"] <= 0.0:
+            sim.detached = sim.t
+            return ""
+        if stop.requested(sim.comm):
+            sim.interrupted = stop.name
+            return f"interrupted by {stop.name} at t = {sim.t:.6g} s (step {sim.step})"
+    return f"stopped after time.max_steps = {tab.max_steps} steps at t = {sim.t:g} s"

@@ -27,6 +27,7 @@ from dolfinx_leuko.geometry import shapes
 from dolfinx_leuko.geometry.channel import ChannelSizes
 from dolfinx_leuko.io import plots
 from dolfinx_leuko.io.tables import provenance, write_csv, write_json, write_resolved
+from dolfinx_leuko.log import logger
 from dolfinx_leuko.params import ParameterError, quantity
 from dolfinx_leuko.problems.exterior_flow import ExteriorFlow
 from dolfinx_leuko.scene import Scene, SceneError, describe_error
@@ -164,9 +165,9 @@ def run(scene: Scene, out: Path, comm) -> dict:
     h_cut = outline.start[1]
     sizes = ChannelSizes(wedge=max(h_cut, 0.0025)).refined(2.0**resol.level)
     if comm.rank == 0:
-        print(f"leuko: drag scene '{scene.name}': {geo.type} cell, tau_w = "
-              f"{p.wall_shear_stress:g} dyn/cm^2, level {resol.level}, P{resol.degree}/"
-              f"P{resol.degree - 1}, {comm.size} rank(s)", flush=True)
+        logger.info(f"drag scene '{scene.name}': {geo.type} cell, tau_w = "
+                    f"{p.wall_shear_stress:g} dyn/cm^2, level {resol.level}, P{resol.degree}/"
+                    f"P{resol.degree - 1}, {comm.size} rank(s)")
     flow = ExteriorFlow(comm, p, degree=resol.degree, sizes=sizes, h_cut=h_cut)
     try:
         res = flow.solve(outline, context=f"scene '{scene.name}'")
@@ -218,9 +219,9 @@ def run(scene: Scene, out: Path, comm) -> dict:
     if comm.rank == 0:
         plots.stress_along_wall_and_cell(out / "stress.png", wt, ct, R * 1e4,
                                          title=f"{scene.name}: tau_w = {tau:g} dyn/cm^2")
-        print(f"leuko: F_s = {cgs['drag_force_dyn']:.4e} dyn (Goldman sphere "
-              f"{summary['goldman_drag_force_dyn']:.4e}), T_z = {cgs['torque_dyn_cm']:.4e} "
-              f"dyn cm, tau_max/tau_w = {cgs['peak_cell_shear_ratio']:.3f}, "
-              f"{res.ndofs} dofs, {summary['wall_time_s']:.1f} s -> {out}", flush=True)
+        logger.info(f"F_s = {cgs['drag_force_dyn']:.4e} dyn (Goldman sphere "
+                    f"{summary['goldman_drag_force_dyn']:.4e}), T_z = {cgs['torque_dyn_cm']:.4e} "
+                    f"dyn cm, tau_max/tau_w = {cgs['peak_cell_shear_ratio']:.3f}, "
+                    f"{res.ndofs} dofs, {summary['wall_time_s']:.1f} s -> {out}")
     flow.flow.destroy()
     return summary

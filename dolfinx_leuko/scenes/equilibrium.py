@@ -27,6 +27,7 @@ from dolfinx_leuko.continuation import FLUID_FIELDS, ramp_fluid_load
 from dolfinx_leuko.coupling import conservative_fluid_force, fluid_traction_on_shell, shell_outline
 from dolfinx_leuko.geometry.channel import ChannelSizes
 from dolfinx_leuko.io.tables import provenance, write_csv, write_json, write_resolved
+from dolfinx_leuko.log import logger
 from dolfinx_leuko.params import ParameterError, quantity
 from dolfinx_leuko.physics.kinetics import equilibrium_bond_density
 from dolfinx_leuko.physics.peeling_zone import peeling_zone
@@ -242,13 +243,13 @@ def run(scene: Scene, out_dir: Path, comm) -> dict:
 
     def log(h):
         if comm.rank == 0:
-            print(f"leuko: iteration {h['iteration']:2d}: shape change {h['shape_change']:.2e} "
-                  f"R_c, F_s/(tau_w R_c) = {h['drag_volume_method']:.6f}, Newton "
-                  f"{h['newton']}", flush=True)
+            logger.info(f"iteration {h['iteration']:2d}: shape change {h['shape_change']:.2e} "
+                        f"R_c, F_s/(tau_w R_c) = {h['drag_volume_method']:.6f}, Newton "
+                        f"{h['newton']}")
 
     if comm.rank == 0:
-        print(f"leuko: equilibrium scene '{scene.name}': tau_w = {p.wall_shear_stress:g} "
-              f"dyn/cm^2, L_c0 = {lc * 1e4:g} um", flush=True)
+        logger.info(f"equilibrium scene '{scene.name}': tau_w = {p.wall_shear_stress:g} "
+                    f"dyn/cm^2, L_c0 = {lc * 1e4:g} um")
     state = solve_equilibrium(comm, p, lc, tab.level, edge, h_cut, tab.tol, tab.relax,
                               tab.max_iterations, log)
     summary = {"scene": scene.name, "kind": "equilibrium", **summarize(p, state),
@@ -269,11 +270,12 @@ def run(scene: Scene, out_dir: Path, comm) -> dict:
     write_resolved(out_dir, scene, {"equilibrium": tab.model_dump()}, comm)
     if comm.rank == 0:
         _plot(out_dir / "equilibrium.png", xs, bp, p, summary)
-        print(f"leuko: H_c/W_c = {summary['shape_ratio']:.3f}, L_c = "
-              f"{summary['contact_length_um']:.3f} um, delta/L_c = "
-              f"{summary['tension_zone_ratio']:.4f}, tilt = {summary['bond_tilt_deg']:.1f} deg, "
-              f"F_s = {summary['drag_force_dyn']:.4e} dyn, balance "
-              f"{summary['force_balance_residual']:.1e} -> {out_dir}", flush=True)
+        logger.info(f"H_c/W_c = {summary['shape_ratio']:.3f}, L_c = "
+                    f"{summary['contact_length_um']:.3f} um, delta/L_c = "
+                    f"{summary['tension_zone_ratio']:.4f}, tilt = "
+                    f"{summary['bond_tilt_deg']:.1f} deg, "
+                    f"F_s = {summary['drag_force_dyn']:.4e} dyn, balance "
+                    f"{summary['force_balance_residual']:.1e} -> {out_dir}")
     shell.destroy()
     state["flow"].flow.destroy()
     return summary

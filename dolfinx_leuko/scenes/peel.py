@@ -58,6 +58,7 @@ from pydantic import BaseModel, ConfigDict
 
 from dolfinx_leuko.bonds import BondState, KineticsData
 from dolfinx_leuko.io.tables import provenance, write_csv, write_json, write_resolved
+from dolfinx_leuko.log import logger
 from dolfinx_leuko.params import ParameterError, quantity
 from dolfinx_leuko.physics import kinetics as kin
 from dolfinx_leuko.problems.adhered_ring import AdhesionSetup, solve_adhered_ring
@@ -341,8 +342,8 @@ def run(scene: Scene, out: Path, comm) -> dict:
     t0 = time.perf_counter()
     tables, p, lc, pull, edge, t_end, max_step = resolve(scene)
     if comm.rank == 0:
-        print(f"leuko: peel scene '{scene.name}': contact {lc * 1e4:g} um, pull {pull:g} "
-              f"dyn/cm, zone element {edge * 1e7:g} nm, to {t_end:g} s", flush=True)
+        logger.info(f"peel scene '{scene.name}': contact {lc * 1e4:g} um, pull {pull:g} "
+                    f"dyn/cm, zone element {edge * 1e7:g} nm, to {t_end:g} s")
     h = simulate(comm, p, lc, pull, edge, t_end, tables.max_change, max_step, tables.rate_law,
                  detach_stretch=tables.detach_stretch,
                  repulsion_stiffness=tables.repulsion_stiffness)
@@ -382,10 +383,10 @@ def run(scene: Scene, out: Path, comm) -> dict:
     write_resolved(out, scene, {"peel": tables.model_dump()}, comm)
     if comm.rank == 0:
         _plot(out, h, p)
-        print(f"leuko: first rupture at {h.first_rupture} s, detachment at {h.detachment} s "
-              f"after {h.steps} steps -> {out}", flush=True)
+        logger.info(f"first rupture at {h.first_rupture} s, detachment at {h.detachment} s "
+                    f"after {h.steps} steps -> {out}")
         if h.stopped:
-            print(f"leuko: stopped early: {h.stopped}", flush=True)
+            logger.warning(f"stopped early: {h.stopped}")
     return summary
 
 
