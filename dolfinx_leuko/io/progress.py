@@ -42,7 +42,7 @@ class RunProgress:
         if self.on and tty:
             from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-            self.bar = Progress(TextColumn("{task.description}"), BarColumn(),
+            self.bar = Progress(BarColumn(bar_width=16), TextColumn("{task.description}"),
                                 TimeElapsedColumn(), TextColumn("left ~{task.fields[left]}"))
             self.task = self.bar.add_task("adhesion", total=None, left="?")
             self.bar.start()
