@@ -29,16 +29,19 @@ def test_serial_checkpoint_resumes_on_two_ranks(tmp_path_factory):
     world.barrier()
     scene = load_scene(tmp / "s.toml")
     later = load_scene(tmp / "s.toml", ['time.end="0.02 s"'])
-    if world.rank == 0:  # to t = 0.01 s in serial, then on to 0.02 s in serial
-        scenes.run(scene, tmp / "serial", MPI.COMM_SELF)
-        shutil.copytree(tmp / "serial", tmp / "two")
+    # each rank: to t = 0.01 s in serial, then on to 0.02 s in serial (both ranks, so that
+    # both compile the same forms in the same order before they work together)
+    mine = tmp / f"serial{world.rank}"
+    scenes.run(scene, mine, MPI.COMM_SELF)
+    if world.rank == 0:
+        shutil.copytree(mine, tmp / "two")
         info = (tmp / "two" / "checkpoint" / "info.json").read_text()
         assert '"ranks": 1' in info
-        scenes.run(later, tmp / "serial", MPI.COMM_SELF, resume=tmp / "serial")
+    scenes.run(later, mine, MPI.COMM_SELF, resume=mine)
     world.barrier()
     summary = scenes.run(later, tmp / "two", world, resume=tmp / "two")  # on 2 ranks
     if world.rank == 0:
-        a = pd.read_csv(tmp / "serial" / "history.csv")
+        a = pd.read_csv(tmp / "serial0" / "history.csv")
         b = pd.read_csv(tmp / "two" / "history.csv")
         assert len(a) == len(b) == summary["steps"] + 1 and a["t_s"].iloc[-1] == 0.02
         assert len(a[a["t_s"] > 0.01 + 1e-12]) >= 1  # steps taken after the resume
