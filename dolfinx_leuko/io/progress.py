@@ -86,7 +86,7 @@ class RunProgress:
                             left=_clock(left))
         elif time.perf_counter() - self.last_line > self.every:
             self.last_line = time.perf_counter()
-            to = "" if end is None else f" of ~{end:.3g} s"
+            to = "" if end is None else f", end ~{end:.3g} s"
             logger.info(f"{msg}{to}, ~{_clock(left)} left")
 
     def close(self) -> None:
