@@ -1,6 +1,7 @@
 """Shell ↔ cytoplasm coupling over one time step from t0: three ways, side by side.
 
-    ./leuko bench coupling [--out DIR]      (serial)
+    ./leuko bench coupling [--out DIR] [--set key=value ...]      (serial; --set applies to
+                                                                   the scene at every μ_c)
 
 - ``condensed``: the interior operator Pᵀ D P/Δt inside the shell's Newton solve (what the
   adhesion scene does): Newton iterations of the coupled problem.
@@ -18,8 +19,7 @@ Writes ``DIR/coupling.md`` and ``.json``.
 
 from __future__ import annotations
 
-import argparse
-import json
+import sys
 import time
 from pathlib import Path
 
@@ -27,9 +27,11 @@ from mpi4py import MPI
 
 import numpy as np
 
-from dolfinx_leuko.scene import Scene
 from dolfinx_leuko.scenes import adhesion as A
 from dolfinx_leuko.solvers import SolverError
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _common as bench  # noqa: E402
 
 
 class Frozen:
@@ -106,18 +108,31 @@ def one_step(sim, dt, method, tol=1e-10, max_it=40):
     return out, u
 
 
+def _history(r):
+    h = r.get("history")
+    return f"{h[0]:.1e} / {h[-1]:.1e}" if h else "—"
+
+
+COLUMNS = [("μ_c (P)", ("mu_c", "g")), ("Δt (s)", ("dt", "g")), ("method", "method"),
+           ("iterations", "iterations"), ("converged", "converged"),
+           ("max abs(u − u_condensed) (R_c)", ("difference", ".1e")),
+           ("wall (s)", ("wall_s", ".2f")), ("first / last interface residual", _history)]
+
+
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="results/bench-coupling")
-    ap.add_argument("--set", action="append", default=[])
-    args = ap.parse_args()
+    ap = bench.parser(__doc__, "coupling", scene=True)
+    args = bench.parse(ap)
     comm = MPI.COMM_WORLD
     if comm.size > 1:
-        raise SystemExit("bench coupling: serial only")
+        bench.error("coupling", "serial only (run it without --np or mpirun)")
+    # the adhesion scene at each μ_c (the --set items laid over it), validated first
+    scenes = {mu: bench.load("coupling", {"kind": "adhesion", "name": "c",
+                                          "parameters": {"cytoplasm_viscosity": mu},
+                                          "shape": {"contact_length": "2 um"}},
+                             "bench coupling", args.set)
+              for mu in (10.0, 100.0, 1000.0)}
     rows = []
-    for mu in (10.0, 100.0, 1000.0):
-        sc = Scene(kind="adhesion", name="c", parameters={"cytoplasm_viscosity": mu},
-                   shape={"contact_length": "2 um"})
+    for mu, sc in scenes.items():
         tab, p = A._tables(sc), sc.physical()
         sim = A.Adhesion(comm, p, tab, A._resolve(tab, p))
         for dt in (1e-3, 1e-2, 1e-1):
@@ -135,19 +150,9 @@ def main() -> None:
         sim.coupling.destroy()
         sim.shell.destroy()
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "coupling.json").write_text(json.dumps(rows, indent=2, default=str))
-    lines = ["| μ_c (P) | Δt (s) | method | iterations | converged "
-             "| max abs(u − u_condensed) (R_c) | wall (s) | first / last interface residual |",
-             "|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        h = r.get("history")
-        hs = f"{h[0]:.1e} / {h[-1]:.1e}" if h else "—"
-        d = "—" if r["difference"] is None else f"{r['difference']:.1e}"
-        lines.append(f"| {r['mu_c']:g} | {r['dt']:g} | {r['method']} | {r['iterations']} | "
-                     f"{r['converged']} | {d} | {r['wall_s']:.2f} | {hs} |")
-    (out / "coupling.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    bench.write_json(out / "coupling.json", rows)
+    bench.write_json(args.json, rows)
+    bench.write_markdown(out / "coupling.md", bench.table(COLUMNS, rows))
 
 
 if __name__ == "__main__":

@@ -13,12 +13,12 @@ c_L = 0.010618948146, Δp = 0.11752016697.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import shutil
 import statistics
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -31,6 +31,9 @@ from dolfinx_leuko.geometry.dfg import TAGS, dfg_mesh
 from dolfinx_leuko.io import plots
 from dolfinx_leuko.io.tables import provenance
 from dolfinx_leuko.problems.stationary_flow import StationaryFlow
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _common as bench  # noqa: E402
 
 REFERENCE = {"drag_coefficient": 5.57953523384, "lift_coefficient": 0.010618948146,
              "pressure_difference": 0.11752016697}
@@ -129,7 +132,7 @@ def time_at_error(levels: list[dict], target: float) -> float | None:
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = bench.parser(__doc__, "dfg-2d1", scene=False)
     ap.add_argument("--levels", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     ap.add_argument("--degrees", type=int, nargs="+", default=[2, 3])
     ap.add_argument("--peer-levels", type=int, nargs="+", default=None,
@@ -138,10 +141,7 @@ def main():
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--target", type=float, default=1e-4, help="c_D error for the time ratio")
     ap.add_argument("--no-peer", action="store_true", help="skip FreeFEM++")
-    ap.add_argument("--json", help="write the results as JSON here")
-    ap.add_argument("--out", default="results/bench-dfg-2d1")
-    ap.add_argument("--set", action="append", default=[], help="(no scene parameters here)")
-    args = ap.parse_args()
+    args = bench.parse(ap)
     comm = MPI.COMM_WORLD
     out = Path(args.out)
     # compile once before timing, so that "compile" is the cost of a warm JIT cache
@@ -191,18 +191,17 @@ def main():
             "pressure_difference_error", "drag_coefficient_order", "mesh_s", "compile_s",
             "assembly_s", "solve_s",
             "wall_s"]
-    lines = ["| code | " + " | ".join(cols) + " |", "|" + "---|" * (len(cols) + 1)]
-    for name, rows in [("dolfinx", results.get(2, [])), ("dolfinx", results.get(3, [])),
-                       ("freefem", [{**r, "degree": 2} for r in peer])]:
-        for r in rows:
-            lines.append(f"| {name} | " + " | ".join(
-                f"{r.get(c, float('nan')):.6g}" if isinstance(r.get(c), float)
-                else str(r.get(c, "")) for c in cols) + " |")
-    lines.append("")
-    lines.append(f"time to c_D error {args.target:g}: dolfinx {t_ours}, freefem {t_peer}, "
-                 f"ratio dolfinx/freefem = {ratio}")
-    (out / "table.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+
+    def cell(c):
+        return lambda r: (f"{r.get(c, float('nan')):.6g}" if isinstance(r.get(c), float)
+                          else str(r.get(c, "")))
+
+    rows = ([{**r, "code": "dolfinx"} for r in results.get(2, []) + results.get(3, [])]
+            + [{**r, "degree": 2, "code": "freefem"} for r in peer])
+    lines = bench.table([("code", "code")] + [(c, cell(c)) for c in cols], rows)
+    lines += ["", f"time to c_D error {args.target:g}: dolfinx {t_ours}, freefem {t_peer}, "
+              f"ratio dolfinx/freefem = {ratio}"]
+    bench.write_markdown(out / "table.md", lines)
     series = {f"dolfinx P{k}/P{k - 1}": (np.array([r["wall_s"] for r in rows]),
                                          np.array([r["drag_coefficient_error"] for r in rows]))
               for k, rows in results.items()}
@@ -211,8 +210,7 @@ def main():
                                      np.array([r["drag_coefficient_error"] for r in peer]))
     plots.work_precision(out / "work_precision.png", series, ylabel="|c_D − c_D,ref|",
                          title="DFG 2D-1: drag coefficient error against wall time")
-    if args.json:
-        Path(args.json).write_text(json.dumps(doc, indent=2) + "\n")
+    bench.write_json(args.json, doc)
 
 
 if __name__ == "__main__":

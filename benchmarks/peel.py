@@ -16,24 +16,33 @@ when it does not hold. Writes ``DIR/peel.md`` and ``DIR/peel.json``.
 
 from __future__ import annotations
 
-import argparse
-import json
+import sys
 import time
 from pathlib import Path
 
 from mpi4py import MPI
 
-from dolfinx_leuko.scene import load_scene
+from dolfinx_leuko.scene import SceneError, load_scene
 from dolfinx_leuko.scenes import peel
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _common as bench  # noqa: E402
 
 SCENE = Path(__file__).resolve().parent.parent / "scenes" / "peel.toml"
 LEVELS = {40: 0.04, 20: 0.02, 10: 0.01, 5: 0.005}  # zone element (nm): time.max_change
 TOL = 0.01
 
 
-def run_level(edge_nm: int, sets: list[str], comm) -> dict:
-    scene = load_scene(SCENE, [*sets, f'mesh.edge="{edge_nm} nm"',
-                               f"time.max_change={LEVELS[edge_nm]}"])
+def level_scene(edge_nm: int, sets: list[str]):
+    """The peel scene at one level: the --set items, then the level's element and step."""
+    try:
+        return load_scene(SCENE, [*sets, f'mesh.edge="{edge_nm} nm"',
+                                  f"time.max_change={LEVELS[edge_nm]}"])
+    except SceneError as e:
+        bench.error("peel", str(e))
+
+
+def run_level(scene, edge_nm: int, comm) -> dict:
     tables, p, lc, pull, edge, t_end, max_step = peel.resolve(scene)
     t0 = time.perf_counter()
     h = peel.simulate(comm, p, lc, pull, edge, t_end, tables.max_change, max_step,
@@ -53,16 +62,43 @@ def rel(a, b):
     return None if a is None or b is None else abs(a - b) / abs(b)
 
 
+def timed(key):
+    """A time with its relative change from the previous level: '1.2345 (0.12 %)'."""
+    def cell(r):
+        v = r.get(f"change_{key}")
+        return bench.fmt(r[key], ".4f") + ("" if v is None else f" ({100 * v:.2f} %)")
+    return cell
+
+
+def ended(r):
+    if r["stopped"]:
+        return r["stopped"][:120]
+    return "detached" if r["detachment_s"] is not None else "not detached"
+
+
+COLUMNS = [("edge (nm)", "edge_nm"), ("max_change", ("max_change", "g")),
+           ("t_p (s)", timed("first_rupture_s")), ("detachment (s)", timed("detachment_s")),
+           ("ξ_max = 2 L_b (s)", timed("stretch_2Lb_s")),
+           ("ξ_max = 4 L_b (s)", timed("stretch_4Lb_s")),
+           ("bonded < 0.1 µm (s)", timed("bonded_below_0.1um_s")),
+           ("fronts meet (s)", timed("fronts_meet_s")), ("steps", "steps"),
+           ("wall (s)", ("wall_s", ".0f")), ("ended", ended)]
+
+
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = bench.parser(__doc__, "peel", scene=True)
     ap.add_argument("--levels", default="40,20,10", help="zone elements (nm), of 40, 20, 10, 5")
-    ap.add_argument("--out", default="results/bench-peel")
-    ap.add_argument("--set", action="append", default=[])
-    args = ap.parse_args()
+    args = bench.parse(ap)
     comm = MPI.COMM_WORLD
+    try:
+        levels = [int(v) for v in args.levels.split(",")]
+        assert all(e in LEVELS for e in levels)
+    except (ValueError, AssertionError):
+        bench.error("peel", f"--levels {args.levels}: a list of {', '.join(map(str, LEVELS))}")
+    scenes = [level_scene(e, args.set) for e in levels]
     rows = []
-    for e in (int(v) for v in args.levels.split(",")):
-        rows.append(run_level(e, args.set, comm))
+    for e, scene in zip(levels, scenes):
+        rows.append(run_level(scene, e, comm))
         if comm.rank == 0:
             print(f"bench peel: {rows[-1]}", flush=True)
     keys = ("first_rupture_s", "detachment_s", "stretch_2Lb_s", "stretch_4Lb_s",
@@ -72,40 +108,13 @@ def main() -> None:
             r[f"change_{k}"] = rel(r[k], prev[k])
     ok = len(rows) > 1 and all(
         (rows[-1].get(f"change_{k}") or 1.0) < TOL for k in ("first_rupture_s", "detachment_s"))
-    if comm.rank == 0:
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "peel.json").write_text(json.dumps(rows, indent=2, default=str))
-
-        def f(v, fmt=".4f"):
-            return "—" if v is None else format(v, fmt)
-
-        def ended(r):
-            if r["stopped"]:
-                return r["stopped"][:120]
-            return "detached" if r["detachment_s"] is not None else "not detached"
-
-        def c(r, k):
-            v = r.get(f"change_{k}")
-            return "" if v is None else f" ({100 * v:.2f} %)"
-
-        lines = ["| edge (nm) | max_change | t_p (s) | detachment (s) | ξ_max = 2 L_b (s) "
-                 "| ξ_max = 4 L_b (s) | bonded < 0.1 µm (s) | fronts meet (s) | steps "
-                 "| wall (s) | ended |", "|---" * 11 + "|"]
-        for r in rows:
-            lines.append(
-                f"| {r['edge_nm']} | {r['max_change']:g} | {f(r['first_rupture_s'])}"
-                f"{c(r, 'first_rupture_s')} | {f(r['detachment_s'])}{c(r, 'detachment_s')} | "
-                f"{f(r['stretch_2Lb_s'])}{c(r, 'stretch_2Lb_s')} | "
-                f"{f(r['stretch_4Lb_s'])}{c(r, 'stretch_4Lb_s')} | "
-                f"{f(r['bonded_below_0.1um_s'])}{c(r, 'bonded_below_0.1um_s')} | "
-                f"{f(r['fronts_meet_s'])}{c(r, 'fronts_meet_s')} | {r['steps']} | "
-                f"{r['wall_s']:.0f} | {ended(r)} |")
-        lines.append("")
-        lines.append(f"Finer pair within {100 * TOL:g} % (t_p and detachment): "
-                     f"{'yes' if ok else 'NO'}")
-        (out / "peel.md").write_text("\n".join(lines) + "\n")
-        print("\n".join(lines))
+    out = Path(args.out)
+    bench.write_json(out / "peel.json", rows)
+    bench.write_json(args.json, rows)
+    lines = bench.table(COLUMNS, rows)
+    lines += ["", f"Finer pair within {100 * TOL:g} % (t_p and detachment): "
+                  f"{'yes' if ok else 'NO'}"]
+    bench.write_markdown(out / "peel.md", lines)
     if not ok:
         raise SystemExit(1)
 

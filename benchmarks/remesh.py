@@ -7,8 +7,8 @@ time) and records the time per solve, the resident memory and the JIT compilatio
     ./leuko bench remesh [--solves 50] [--level 1] [--json FILE]
 """
 
-import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -22,6 +22,9 @@ from dolfinx_leuko.geometry.channel import ChannelSizes
 from dolfinx_leuko.io.tables import provenance
 from dolfinx_leuko.params import make_parameters
 from dolfinx_leuko.problems.exterior_flow import ExteriorFlow
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _common as bench  # noqa: E402
 
 JIT_CALLS = [0]
 _jit = dolfinx.jit.ffcx_jit
@@ -45,13 +48,10 @@ def rss_mb() -> float:
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = bench.parser(__doc__, "remesh", scene=False)
     ap.add_argument("--solves", type=int, default=50)
     ap.add_argument("--level", type=int, default=1)
-    ap.add_argument("--json")
-    ap.add_argument("--out", default="results/bench-remesh")
-    ap.add_argument("--set", action="append", default=[])
-    args = ap.parse_args()
+    args = bench.parse(ap)
     comm = MPI.COMM_WORLD
     p = make_parameters()
     R = p.cell_radius * 1e4
@@ -80,17 +80,13 @@ def main():
         "rss_growth_10_to_last": float(rss[-1] / rss[n10] - 1.0),
         "provenance": provenance(),
     }
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    lines = ["| solve | L_c (um) | F_s/(tau_w R_c) | s | mesh s | RSS MB | JIT calls |",
-             "|---|---|---|---|---|---|---|"]
-    lines += [f"| {r['solve']} | {r['contact_length_um']:.4f} | {r['fx']:.6f} | "
-              f"{r['seconds']:.3f} | {r['mesh_s']:.3f} | {r['rss_mb']:.1f} | {r['jit_calls']} |"
-              for r in rows]
-    (out / "table.md").write_text("\n".join(lines) + "\n")
+    bench.write_markdown(Path(args.out) / "table.md", bench.table([
+        ("solve", "solve"), ("L_c (um)", ("contact_length_um", ".4f")),
+        ("F_s/(tau_w R_c)", ("fx", ".6f")), ("s", ("seconds", ".3f")),
+        ("mesh s", ("mesh_s", ".3f")), ("RSS MB", ("rss_mb", ".1f")),
+        ("JIT calls", "jit_calls")], rows), echo=False)
     print(json.dumps(summary, indent=2))
-    if args.json:
-        Path(args.json).write_text(json.dumps({**summary, "rows": rows}, indent=2) + "\n")
+    bench.write_json(args.json, {**summary, "rows": rows})
 
 
 if __name__ == "__main__":

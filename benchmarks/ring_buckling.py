@@ -9,9 +9,8 @@ convergence plot and, with ``--json``, the numbers.
     ./leuko bench ring-buckling [--cells 16 32 64 128 256] [--json FILE]
 """
 
-import argparse
-import json
 import math
+import sys
 import time
 from pathlib import Path
 
@@ -24,7 +23,9 @@ from dolfinx_leuko.io import plots
 from dolfinx_leuko.io.tables import provenance
 from dolfinx_leuko.problems.ring_buckling import analytic_critical_pressure, critical_pressure
 from dolfinx_leuko.problems.shell import Shell, ShellMaterial
-from dolfinx_leuko.scene import SceneError, apply_overrides, load_scene_data
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _common as bench  # noqa: E402
 
 
 def convergence(comm, material: ShellMaterial, cells: list[int]) -> list[dict]:
@@ -45,20 +46,12 @@ def convergence(comm, material: ShellMaterial, cells: list[int]) -> list[dict]:
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = bench.parser(__doc__, "ring-buckling", scene=True)
     ap.add_argument("--cells", type=int, nargs="+", default=[16, 32, 64, 128, 256])
-    ap.add_argument("--json")
-    ap.add_argument("--out", default="results/bench-ring-buckling")
-    ap.add_argument("--set", action="append", default=[])
-    args = ap.parse_args()
+    args = bench.parse(ap)
     comm = MPI.COMM_WORLD
-    try:
-        scene = load_scene_data(apply_overrides({"kind": "equilibrium"}, args.set),
-                                "ring-buckling")
-    except SceneError as e:
-        if comm.rank == 0:
-            print(f"leuko: error: {e}")
-        raise SystemExit(2) from None
+    # the scene's parameters (--set parameters.area_modulus=...) give the second ring
+    scene = bench.load("ring-buckling", {"kind": "equilibrium"}, "ring-buckling", args.set)
     p = scene.physical()
     scale = p.bending_stiffness / p.cell_radius**3
     scene_mat = ShellMaterial(E=p.area_modulus * p.cell_radius**2 / p.bending_stiffness,
@@ -80,25 +73,19 @@ def main():
         "table": results, "provenance": provenance(),
     }
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    lines = ["| ring | cells | p_c R^3/B | analytic | error | rate | wall s |",
-             "|---|---|---|---|---|---|---|"]
-    for name, rows in results.items():
-        for r in rows:
-            rate = f"{r['rate']:.2f}" if r["rate"] else ""
-            lines.append(f"| {name} | {r['cells']} | {r['critical_pressure']:.10f} | "
-                         f"{r['analytic']:.10f} | {r['error']:.2e} | {rate} | "
-                         f"{r['wall_s']:.2f} |")
-    (out / "table.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    rows = [{"ring": name, **r} for name, rs in results.items() for r in rs]
+    bench.write_markdown(out / "table.md", bench.table([
+        ("ring", "ring"), ("cells", "cells"), ("p_c R^3/B", ("critical_pressure", ".10f")),
+        ("analytic", ("analytic", ".10f")), ("error", ("error", ".2e")),
+        ("rate", lambda r: f"{r['rate']:.2f}" if r["rate"] else ""),
+        ("wall s", ("wall_s", ".2f"))], rows))
     print(f"critical pressure {doc['critical_pressure_dyn_cm2']:.4f} dyn/cm^2 "
           f"(Levy 3B/R^3 = {doc['levy_pressure_dyn_cm2']:.4f})")
     h = {k: (np.array([2 * math.pi / r["cells"] for r in v]), np.array([r["error"] for r in v]))
          for k, v in results.items()}
     plots.work_precision(out / "convergence.png", h, xlabel="element size h (R_c)",
                          ylabel="|p_c − p_c,exact| R³/B", title="Ring buckling: rate h⁴")
-    if args.json:
-        Path(args.json).write_text(json.dumps(doc, indent=2) + "\n")
+    bench.write_json(args.json, doc)
 
 
 if __name__ == "__main__":

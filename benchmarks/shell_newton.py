@@ -7,10 +7,9 @@ cache and the compiled forms are warm), split into assembly and solve.
     ./leuko bench shell-newton [--cells 250 1000 4000] [--repeat 5] [--json FILE]
 """
 
-import argparse
-import json
 import math
 import statistics
+import sys
 import time
 from pathlib import Path
 
@@ -21,6 +20,9 @@ import numpy as np
 from dolfinx_leuko.geometry.ring import RingSizes, ring_mesh
 from dolfinx_leuko.io.tables import provenance
 from dolfinx_leuko.problems.shell import Shell, ShellMaterial
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _common as bench  # noqa: E402
 
 
 def one(comm, n, q0=1.5):
@@ -44,13 +46,10 @@ def one(comm, n, q0=1.5):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = bench.parser(__doc__, "shell-newton", scene=False)
     ap.add_argument("--cells", type=int, nargs="+", default=[250, 1000, 4000])
     ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--json")
-    ap.add_argument("--out", default="results/bench-shell-newton")
-    ap.add_argument("--set", action="append", default=[])
-    args = ap.parse_args()
+    args = bench.parse(ap)
     comm = MPI.COMM_WORLD
     one(comm, 64)  # warm-up: compile the forms once
     rows = []
@@ -63,19 +62,13 @@ def main():
         rows.append(row)
     if comm.rank != 0:
         return
-    lines = ["| cells | Newton its | ms/iteration | assembly ms | solve ms |",
-             "|---|---|---|---|---|"]
-    lines += [f"| {r['cells']} | {r['iterations']} | {r['ms_per_iteration']:.2f} | "
-              f"{r['assembly_ms_per_iteration']:.2f} | {r['solve_ms_per_iteration']:.2f} |"
-              for r in rows]
-    print("\n".join(lines))
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "table.md").write_text("\n".join(lines) + "\n")
-    if args.json:
-        Path(args.json).write_text(json.dumps({"rows": rows, "ranks": comm.size,
-                                               "repeat": args.repeat,
-                                               "provenance": provenance()}, indent=2))
+    bench.write_markdown(Path(args.out) / "table.md", bench.table([
+        ("cells", "cells"), ("Newton its", "iterations"),
+        ("ms/iteration", ("ms_per_iteration", ".2f")),
+        ("assembly ms", ("assembly_ms_per_iteration", ".2f")),
+        ("solve ms", ("solve_ms_per_iteration", ".2f"))], rows))
+    bench.write_json(args.json, {"rows": rows, "ranks": comm.size, "repeat": args.repeat,
+                                 "provenance": provenance()})
 
 
 if __name__ == "__main__":

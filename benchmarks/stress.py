@@ -1,6 +1,7 @@
 """Stress suite of the adhesion scene: extreme parameters, meshes and steps.
 
     ./leuko bench stress [--out DIR] [--only "NAME;NAME..."]
+                         [--set key=value ...]  (applied to every case, after its change)
 
 Each case runs the adhesion scene to t_p (or ``time.end`` = 5 s, at most 1500 steps). The
 outcome is one of: ``t_p`` (peeling time reached), ``no t_p`` (ran to the end, bonds held),
@@ -12,17 +13,19 @@ message). Any NaN in a case's history is flagged: there must be none. Writes
 
 from __future__ import annotations
 
-import argparse
 import csv
-import json
 import math
+import sys
 import time
 from pathlib import Path
 
 from mpi4py import MPI
 
-from dolfinx_leuko.scene import load_scene_data, merge_tables
+from dolfinx_leuko.scene import merge_tables
 from dolfinx_leuko.scenes import adhesion
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _common as bench  # noqa: E402
 
 P = "parameters"
 CASES = {
@@ -69,29 +72,37 @@ def has_nan(path: Path) -> bool:
                 return True
     return False
 
+COLUMNS = [("case", "case"), ("outcome", "outcome"), ("t_p (s)", ("t_p", ".4f")),
+           ("end (s)", ("end", ".3f")), ("steps", "steps"), ("L_c(t_p) (µm)", ("L_c_tp", ".3f")),
+           ("balance max", ("balance", ".1e")), ("area max", ("area", ".1e")),
+           ("NaN", "nan_in_history"), ("wall (s)", ("wall_s", ".0f")),
+           ("message", lambda r: r.get("message", "")[:120])]
+
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="results/bench-stress")
+    ap = bench.parser(__doc__, "stress", scene=True)
     ap.add_argument("--only", default="")
-    ap.add_argument("--set", action="append", default=[])
-    args = ap.parse_args()
+    args = bench.parse(ap)
     comm = MPI.COMM_WORLD
     out = Path(args.out)
     base = {"kind": "adhesion", "time": {"after_peeling": "0 s", "end": "5 s",
                                          "max_steps": 1500}}
     only = [s.strip() for s in args.only.split(";") if s.strip()]
-    rows = []
+    # every scene validated (with the --set items) before any runs
+    runs = []
     for name, change in CASES.items():
         if only and name not in only:
             continue
         folder = out / "".join(c if c.isalnum() or c in "=._-" else "_" for c in name)
         data = merge_tables(base, change)
         data["name"] = folder.name
+        runs.append((name, folder, bench.load("stress", data, f"stress case {name}", args.set)))
+    rows = []
+    for name, folder, scene in runs:
         t0 = time.perf_counter()
         row = {"case": name}
         try:
-            s = adhesion.run(load_scene_data(data, f"stress case {name}"), folder, comm)
+            s = adhesion.run(scene, folder, comm)
             outcome = ("stopped" if s["stopped"] else "t_p" if s["peeling_time_s"] is not None
                        else "no t_p")
             row.update(outcome=outcome, t_p=s["peeling_time_s"], end=s["end_time_s"],
@@ -106,23 +117,9 @@ def main() -> None:
         if comm.rank == 0:
             print(f"bench stress: {name}: {row['outcome']} t_p={row.get('t_p')} "
                   f"({row['wall_s']:.0f} s) {row.get('message', '')[:160]}", flush=True)
-    if comm.rank == 0:
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "stress.json").write_text(json.dumps(rows, indent=2, default=str))
-        lines = ["| case | outcome | t_p (s) | end (s) | steps | L_c(t_p) (µm) | balance max "
-                 "| area max | NaN | wall (s) | message |", "|---" * 11 + "|"]
-
-        def f(v, fmt):
-            return "—" if v is None else format(v, fmt)
-
-        for r in rows:
-            lines.append(f"| {r['case']} | {r['outcome']} | {f(r.get('t_p'), '.4f')} | "
-                         f"{f(r.get('end'), '.3f')} | {r.get('steps', '—')} | "
-                         f"{f(r.get('L_c_tp'), '.3f')} | {f(r.get('balance'), '.1e')} | "
-                         f"{f(r.get('area'), '.1e')} | {r['nan_in_history']} | "
-                         f"{r['wall_s']:.0f} | {r.get('message', '')[:120]} |")
-        (out / "stress.md").write_text("\n".join(lines) + "\n")
-        print("\n".join(lines))
+    bench.write_json(out / "stress.json", rows)
+    bench.write_json(args.json, rows)
+    bench.write_markdown(out / "stress.md", bench.table(COLUMNS, rows))
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
 #!/bin/sh
 # ./leuko test, inside the environment: the suite in serial, the parallel tests on 2 MPI ranks
-# (python3 -m mpi4py makes one failing rank abort all), then every demo in its fast mode.
+# (python3 -m mpi4py makes one failing rank abort all), then every demo in its fast mode,
+# in serial and on 2 MPI ranks.
 # Extra arguments go to pytest (e.g. ./leuko test -k shell).
 set -u
 cd "$LEUKO_REPO"
@@ -23,6 +24,18 @@ for demo in demos/*.py; do
     else
         status=1
         failed="$failed $demo"
+    fi
+done
+
+echo "== demos on 2 MPI ranks (fast mode)"
+for demo in demos/*.py; do
+    [ -e "$demo" ] || continue
+    echo "-- $demo (2 ranks)"
+    if mpirun -n 2 python3 -m mpi4py "$demo" --fast --out "/tmp/leuko-demos/np2/$(basename "$demo" .py)"; then
+        echo "demo passed on 2 ranks: $demo"
+    else
+        status=1
+        failed="$failed $demo(2 ranks)"
     fi
 done
 [ $status -eq 0 ] && echo "== all passed" || echo "== FAILED:$failed"
