@@ -137,14 +137,6 @@ def test_bell_law_is_a_rate_law():
         kin.rate_law_of(P, "hookean")
 
 
-def test_step_limiter():
-    nb0 = kin.equilibrium_bond_density(P.on_rate, P.off_rate, NR, NL)
-    kp, km = LAW.on_rate(2e-6), LAW.off_rate(2e-6)
-    dt = kin.limit_step(np.array([nb0]), 1.0, kp, km, NR, NL, 0.05, nb0)
-    dN = abs(kin.step_exact(nb0, dt, kp, km, NR, NL) - nb0)
-    assert 0 < dt < 1.0 and dN <= 0.05 * nb0 * 1.0001
-
-
 def test_cluster_critical_stretch_separates_holding_from_rupture():
     """A cluster under a fixed force holds below Bell's critical load and ruptures above it:
     eq 7 integrated by the exact step at ξ = ξ0 N_b0/N settles at 0.98 ξ_c and falls below

@@ -179,24 +179,6 @@ def step_backward_euler(N0, dt, kp, km, Nr, Nl):
     return 2.0 * c / (b + disc)
 
 
-def analytic_fixed_stretch(t, N0, kp, km, Nr, Nl):
-    """The exact N(t) of eq 7 at a fixed stretch (the Riccati solution, for tests)."""
-    return step_exact(N0, t, kp, km, Nr, Nl)
-
-
-def limit_step(N, dt, kp, km, Nr, Nl, max_change: float, scale: float) -> float:
-    """The step dt cut so that N changes by at most ``max_change`` × ``scale`` over it.
-
-    ``scale`` is the density scale (e.g. N_b0); the change is estimated from the rate at the
-    start of the step.
-    """
-    r = np.abs(rate(N, kp, km, Nr, Nl))
-    rmax = float(np.max(r)) if np.size(r) else 0.0
-    if rmax <= 0.0:
-        return dt
-    return min(dt, max_change * scale / rmax)
-
-
 def cluster_critical_stretch(law: RateLaw, receptors: float, ligands: float,
                              initial: float, tol: float = 1e-6) -> float:
     """Bell's critical load of a bond cluster, as the stretch per bond at N_b0 (cm).

@@ -78,7 +78,7 @@ def bond_zone_fields(shell: Shell, setup: AdhesionSetup, fraction: float = 1.0,
     inside = np.abs(mid) <= 0.5 * setup.zone_length + 1e-12
     shell.fields["bond_density"].x.array[:] = np.where(inside, fraction * setup.bond_density,
                                                        0.0)
-    # the wall repels everywhere (its reach, half a bond length, is below bonds at rest):
+    # the wall repels everywhere (within its reach h_r, ``parameters.repulsion_reach``):
     # without it a compressed spring can pass through zero length to its mirror image
     shell.fields["repulsion_mask"].x.array[:] = 1.0
     Va = shell.fields["anchor"].function_space
@@ -111,7 +111,7 @@ def solve_adhered_ring(comm, material: ShellMaterial, area: float, setup: Adhesi
                        context: str = "adhered ring") -> Shell:
     """Build the ring, translate it onto the wall and ramp the bonds to full stiffness.
 
-    A failed continuation step is cut in half (in log of the stiffness) up to 8 times;
+    A failed continuation step is cut in half (in log of the stiffness) up to 12 times;
     SolverError otherwise, with the history.
     """
     ring = ring_mesh(comm, setup.sizes())
