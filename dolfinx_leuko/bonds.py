@@ -15,6 +15,7 @@ speed of the N_bc level set between steps.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from mpi4py import MPI
@@ -22,6 +23,7 @@ from mpi4py import MPI
 import numpy as np
 from dolfinx import fem
 
+from dolfinx_leuko.gather import gather_by_sigma
 from dolfinx_leuko.physics import kinetics as kin
 from dolfinx_leuko.problems.shell import Shell
 
@@ -144,16 +146,8 @@ class BondState:
         At a cell end the two DG1 values differ only where a bonded zone ends; the larger,
         the bonded side's, is taken (an average would halve N at the zone's end).
         """
-        comm = self.shell.comm
         n = self.N.function_space.dofmap.index_map.size_local
-        parts = comm.allgather((self.sigma[:n], self.N.x.array[:n]))
-        s = np.concatenate([a for a, _ in parts])
-        v = np.concatenate([b for _, b in parts])
-        key = np.round(s, 12)
-        uniq, inv = np.unique(key, return_inverse=True)
-        vals = np.full(len(uniq), -np.inf)
-        np.maximum.at(vals, inv, v)
-        return uniq, vals
+        return gather_by_sigma(self.shell.comm, self.sigma[:n], self.N.x.array[:n], merge="max")
 
     def form_under_membrane(self, N_old: np.ndarray) -> None:
         """Anchors after a kinetics step: new bonds attach to the wall under the membrane.
@@ -227,12 +221,18 @@ class BondState:
 
     def rate_profile(self, dNdt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(σ, dN/dt) sorted like :meth:`profile`."""
-        comm = self.shell.comm
         n = self.N.function_space.dofmap.index_map.size_local
-        parts = comm.allgather((self.sigma[:n], dNdt[:n]))
-        s = np.concatenate([a for a, _ in parts])
-        v = np.concatenate([b for _, b in parts])
-        key = np.round(s, 12)
-        uniq, inv = np.unique(key, return_inverse=True)
-        return uniq, np.bincount(inv, weights=v) / np.bincount(inv)
+        return gather_by_sigma(self.shell.comm, self.sigma[:n], dNdt[:n], merge="mean")
 
+
+def crossing_time(t: float, dt: float, before: float, after: float,
+                  level: float) -> float | None:
+    """When N falls through ``level`` over the step (t − dt, t], log-linear in time.
+
+    t_c = t − dt + dt (ln level − ln N⁻)/(ln N⁺ − ln N⁻), N⁻ = ``before`` and N⁺ = ``after``
+    (N varies exponentially as bonds decay at a rate K−); None unless N⁺ ≤ level < N⁻.
+    """
+    if not after <= level < before:
+        return None
+    a, b = math.log(before), math.log(max(after, 1e-300))
+    return t - dt + dt * (math.log(level) - a) / (b - a)

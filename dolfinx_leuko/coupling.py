@@ -24,7 +24,7 @@ def shell_outline(shell: Shell, h_cut: float) -> tuple[shapes.Outline, np.ndarra
 
     Lengths in units of R_c.
     """
-    xs = shell.comm.bcast(shell.shape(), root=0)
+    xs = shell.shape_everywhere()
     return shapes.from_points(xs[:, 1:], h_cut), xs
 
 
@@ -34,7 +34,7 @@ def fluid_traction_on_shell(flow: ExteriorFlow, shell: Shell, nodes: np.ndarray,
 
     Returns the nodal tractions (units of τ_w) and their resultant per unit width (τ_w R_c).
     """
-    sig = flow._stress()
+    sig = flow.stress()
     s, x = nodes[:, 0], nodes[:, 1:]
     # counter-clockwise tangent and outward normal at the nodes (periodic differences)
     d = np.roll(x, -1, axis=0) - np.roll(x, 1, axis=0)
@@ -77,38 +77,20 @@ def _project_sigma(points: np.ndarray, s: np.ndarray, x: np.ndarray) -> np.ndarr
     return (out + np.pi) % (2 * np.pi) - np.pi
 
 
-def _shell_form(shell: Shell, key: str, build):
-    """A form on the shell's own functions, compiled once per shell.
-
-    It serves every iteration: the functions it reads are updated in place.
-    """
-    cache = shell.__dict__.setdefault("_coupling_forms", {})
-    if key not in cache:
-        cache[key] = build()
-    return cache[key]
-
-
 def _cell_lengths(shell: Shell) -> np.ndarray:
     """Reference length of each cell, ∫ dS over it, per DG0 dof of the fluid-force space."""
     import ufl
-    from dolfinx import fem
+    from dolfinx import fem, la
 
     def build():
         v = ufl.TestFunction(fem.functionspace(shell.ring.mesh, ("DG", 0)))
         dS = ufl.Measure("dx", domain=shell.ring.mesh, metadata={"quadrature_degree": 4})
         return fem.form(v * dS)
 
-    b = fem.assemble_vector(_shell_form(shell, "cell_lengths", build))
-    b.scatter_reverse(la_insert())
+    b = fem.assemble_vector(shell.compiled("cell_lengths", build))
+    b.scatter_reverse(la.InsertMode.add)
     # the blocked DG0 vector space and the scalar DG0 space number cells alike
     return b.array
-
-
-def la_insert():
-    """InsertMode for a DOLFINx vector's reverse scatter (add the ghost contributions)."""
-    from dolfinx import la
-
-    return la.InsertMode.add
 
 
 def _cell_traction_integrals(shell: Shell) -> np.ndarray:
@@ -117,7 +99,7 @@ def _cell_traction_integrals(shell: Shell) -> np.ndarray:
     Follower loads in the current configuration; shape (n_cells_local, 2).
     """
     import ufl
-    from dolfinx import fem
+    from dolfinx import fem, la
 
     from dolfinx_leuko.physics import shell as phys
 
@@ -128,9 +110,31 @@ def _cell_traction_integrals(shell: Shell) -> np.ndarray:
         dS = ufl.Measure("dx", domain=shell.ring.mesh, metadata={"quadrature_degree": 6})
         return fem.form(ufl.inner(t, v) * dS)
 
-    b = fem.assemble_vector(_shell_form(shell, "cell_tractions", build))
-    b.scatter_reverse(la_insert())
+    b = fem.assemble_vector(shell.compiled("cell_tractions", build))
+    b.scatter_reverse(la.InsertMode.add)
     return b.array.reshape(-1, 2)
+
+
+def applied_fluid_resultant(shell: Shell) -> tuple[float, float]:
+    """∮ (t + f) dS: the resultant of the fluid loads as the shell carries them (units B/R_c²).
+
+    t the follower traction of the fields ``traction_n``, ``traction_t`` (current
+    configuration), f the field ``fluid_force``; the forms are compiled once per shell.
+    """
+    import ufl
+    from dolfinx import fem
+
+    from dolfinx_leuko.physics import shell as phys
+
+    def build():
+        kin = phys.Kinematics(shell.ring.mesh, shell.w[0], shell.w[1])
+        f = phys.surface_traction(kin, shell.fields["traction_n"], shell.fields["traction_t"])
+        f = f + shell.fields["fluid_force"]
+        dS = ufl.Measure("dx", domain=shell.ring.mesh, metadata={"quadrature_degree": 6})
+        return [fem.form(f[i] * dS) for i in range(2)]
+
+    forms = shell.compiled("applied_fluid_resultant", build)
+    return tuple(shell.comm.allreduce(fem.assemble_scalar(a)) for a in forms)
 
 
 def conservative_fluid_force(flow: ExteriorFlow, shell: Shell, nodes: np.ndarray,
@@ -156,12 +160,7 @@ def conservative_fluid_force(flow: ExteriorFlow, shell: Shell, nodes: np.ndarray
     r = fl.reaction()
     V, _ = fl.W.sub(0).collapse()
     coords = V.tabulate_dof_coordinates()[:, :2]
-    wd, vd = [], []
-    for tag in (5, 6):  # cell and closure (geometry.channel.CELL, CLOSURE)
-        if tag in fl._bc_dofs:
-            wd.append(fl._bc_dofs[tag][0])
-            vd.append(fl._bc_dofs[tag][1])
-    wd, vd = np.concatenate(wd), np.concatenate(vd)
+    wd, vd = fl.dirichlet_dofs(flow.BODY)
     n_owned = fl.W.dofmap.index_map.size_local
     own = wd < n_owned
     rl = r.getArray(readonly=True)

@@ -16,11 +16,14 @@ tension, force/len ``tension = B / R_c²``
 time               ``time = μ_c R_c³ / B``     viscous relaxation of the ring's bending mode
 bond density       ``density = N_b0``          equilibrium bond density (eq 10)
 =================  ==========================  ============================================
+
+Forces on the cell are forces per unit width times the ring width w (``width``): a flow
+force per width in τ_w R_c, a shell force per width in B/R_c², a flow torque in τ_w R_c².
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from dolfinx_leuko.params import Parameters
 from dolfinx_leuko.physics.kinetics import equilibrium_bond_density
@@ -37,6 +40,7 @@ class Scaling:
     tension: float
     time: float
     density: float
+    width: float
 
     @classmethod
     def from_parameters(cls, p: Parameters) -> Scaling:
@@ -52,7 +56,24 @@ class Scaling:
             density=equilibrium_bond_density(
                 p.on_rate, p.off_rate, p.receptor_density, p.ligand_density
             ),
+            width=p.ring_width,
         )
+
+    def with_flow_stress(self, tau: float) -> Scaling:
+        """The scales under another wall shear stress τ_w (dyn/cm²; a flow onset's τ_w0)."""
+        return replace(self, flow_stress=tau, velocity=self.velocity * tau / self.flow_stress)
+
+    def flow_force(self, f: float) -> float:
+        """F = f τ_w R_c w (dyn) of a flow force per width f (units τ_w R_c)."""
+        return f * self.flow_stress * self.length * self.width
+
+    def flow_torque(self, t: float) -> float:
+        """T = t τ_w R_c² w (dyn cm) of a flow torque per width t (units τ_w R_c²)."""
+        return t * self.flow_stress * self.length**2 * self.width
+
+    def shell_force(self, f: float) -> float:
+        """F = f (B/R_c²) w (dyn) of a shell force per width f (units B/R_c²)."""
+        return f * (self.tension * self.width)
 
 
 def reynolds_number(p: Parameters) -> float:

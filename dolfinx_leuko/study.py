@@ -138,26 +138,14 @@ def run_study(path: Path, out: Path, overrides: list[str] | None = None,
     sub = comm.Split(color, comm.rank)
     rows = []
     if sub != MPI.COMM_NULL:
-        for i, it in enumerate(items):
-            if i % ngroups != color:
-                continue
-            t0 = time.perf_counter()
-            row = {"scene": it["name"], **it["values"], "error": ""}
-            try:
-                summary = kinds.run(it["scene"], out / it["name"], sub)
-                row.update({k: v for k, v in summary.items()
-                            if isinstance(v, int | float) and not isinstance(v, bool)})
-            except Exception as e:  # a failed scene is a row, not a lost study
-                row["error"] = f"{type(e).__name__}: {e}".replace("\n", " ")
-                if sub.rank == 0:
-                    (out / it["name"]).mkdir(parents=True, exist_ok=True)
-                    (out / it["name"] / "error.txt").write_text(traceback.format_exc())
-            row["study_wall_s"] = time.perf_counter() - t0
-            row["group"] = color
-            row["index"] = i
-            if sub.rank == 0:
-                rows.append(row)
-        sub.Free()
+        try:
+            for i, it in enumerate(items):
+                if i % ngroups == color:
+                    row = _run_one(it, i, color, out, sub, kinds)
+                    if sub.rank == 0:
+                        rows.append(row)
+        finally:
+            sub.Free()
     gathered = comm.gather(rows, root=0)
     if comm.rank != 0:
         return []
@@ -170,6 +158,25 @@ def run_study(path: Path, out: Path, overrides: list[str] | None = None,
     logger.info(f"study '{study.name or path.stem}': {len(rows)} scene(s), {len(failed)} "
                 f"failed, on {ngroups} group(s) of {size} rank(s) -> {out / 'study.csv'}")
     return rows
+
+
+def _run_one(it: dict, index: int, group: int, out: Path, sub, kinds) -> dict:
+    """One scene of a study on the sub-communicator ``sub``: its row (an error is a row)."""
+    t0 = time.perf_counter()
+    row = {"scene": it["name"], **it["values"], "error": ""}
+    try:
+        summary = kinds.run(it["scene"], out / it["name"], sub)
+        row.update({k: v for k, v in summary.items()
+                    if isinstance(v, int | float) and not isinstance(v, bool)})
+    except Exception as e:  # a failed scene is a row, not a lost study
+        row["error"] = f"{type(e).__name__}: {e}".replace("\n", " ")
+        if sub.rank == 0:
+            (out / it["name"]).mkdir(parents=True, exist_ok=True)
+            (out / it["name"] / "error.txt").write_text(traceback.format_exc())
+    row["study_wall_s"] = time.perf_counter() - t0
+    row["group"] = group
+    row["index"] = index
+    return row
 
 
 def write_study_csv(path: Path, rows: list[dict], keys: list[str]) -> None:

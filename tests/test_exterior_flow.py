@@ -239,7 +239,7 @@ def test_cell_and_closure_tags_are_present():
     ds = ufl.Measure("ds", domain=m.mesh, subdomain_data=m.facet_tags)
     length = comm.allreduce(fem.assemble_scalar(fem.form(1.0 * ds(CELL))), op=MPI.SUM)
     o = shapes.cap(0.5, 0.01)
-    ts, te = o._angles()
+    ts, te = o.angles()
     assert length == pytest.approx(ts - te, rel=1e-6)
 
 

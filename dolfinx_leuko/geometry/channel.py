@@ -27,6 +27,10 @@ FLUID = 1
 INLET, OUTLET, WALL, TOP, CELL, CLOSURE = 1, 2, 3, 4, 5, 6
 TAGS = {"inlet": INLET, "outlet": OUTLET, "wall": WALL, "top": TOP, "cell": CELL,
         "closure": CLOSURE}
+# the channel's extent from the cell centroid (units of R_c): 8 cell diameters upstream,
+# 13 downstream (the paper's entrance and exit lengths)
+UPSTREAM, DOWNSTREAM = 16.0, 26.0
+LENGTH = UPSTREAM + DOWNSTREAM
 
 
 @dataclass(frozen=True)
@@ -49,7 +53,7 @@ def _ellipse_pieces(geo, outline: Outline, p_start: int, p_end: int, n: int = 4)
     """Exact ellipse (circle) arcs from the start to the end cut point, each below π."""
     cx, cy = outline.center
     a, b = outline.a, outline.b
-    ts, te = outline._angles()
+    ts, te = outline.angles()
     # from the trailing angle ts (in (π/2, 3π/2]) down... the arc over the top goes from ts
     # decreasing through π/2 to te; parametrise t from ts to te going clockwise.
     if te > ts:
@@ -92,7 +96,7 @@ def build_channel(gmsh, outline: Outline, height: float, sizes: ChannelSizes,
                   x_centre: float = 0.0) -> None:
     """Fill the current gmsh model with the channel around ``outline`` (rank 0)."""
     geo = gmsh.model.geo
-    x_in, x_out = x_centre - 16.0, x_centre + 26.0
+    x_in, x_out = x_centre - UPSTREAM, x_centre + DOWNSTREAM
     (xs, ys), (xe, ye) = outline.start, outline.end
     if outline.height >= height - 2.0 * sizes.cell:
         raise ShapeError(f"the cell (height {outline.height:g} R_c) does not fit in the channel "

@@ -68,13 +68,16 @@ class Outline:
         """Points along the wetted outline, from start to end."""
         if self.kind != "ellipse":
             return self.points
-        t0, t1 = self._angles()
+        t0, t1 = self.angles()
         t = np.linspace(t0, t1, n)
         cx, cy = self.center
         return np.column_stack([cx + self.a * np.cos(t), cy + self.b * np.sin(t)])
 
-    def _angles(self) -> tuple[float, float]:
-        """Parametric angles of the trailing and leading cut points (trailing > leading)."""
+    def angles(self) -> tuple[float, float]:
+        """(t_s, t_e), t_s > t_e: the angles of the trailing and leading cut points.
+
+        On the ellipse x = c + (a cos t, b sin t); a closed outline gives (π, −π).
+        """
         if self.closed:
             return math.pi, -math.pi
         cx, cy = self.center

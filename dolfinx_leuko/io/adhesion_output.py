@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dolfinx_leuko.gather import gather_by_sigma
 from dolfinx_leuko.io.tables import write_csv
 from dolfinx_leuko.log import logger
 
@@ -119,10 +120,7 @@ class Writer:
         b = sim.bonds
         x = b.positions()
         n = b.N.function_space.dofmap.index_map.size_local
-        parts = sim.comm.allgather((b.sigma[:n], b.N.x.array[:n], x[:n, 1], x[:n, 0]))
-        cols = [np.concatenate([a[k] for a in parts]) for k in range(4)]
-        o = np.argsort(cols[0], kind="stable")
-        return tuple(c[o] for c in cols)
+        return gather_by_sigma(sim.comm, b.sigma[:n], b.N.x.array[:n], x[:n, 1], x[:n, 0])
 
     # -- fields -----------------------------------------------------------------------------
     def fields(self, sim, label: str, force: bool = False) -> None:

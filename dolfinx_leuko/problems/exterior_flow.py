@@ -27,7 +27,7 @@ from dolfinx_leuko.geometry.shapes import Outline
 from dolfinx_leuko.params import Parameters
 from dolfinx_leuko.physics import fluid
 from dolfinx_leuko.problems.stationary_flow import FlowResult, StationaryFlow
-from dolfinx_leuko.scaling import reynolds_number
+from dolfinx_leuko.scaling import Scaling, reynolds_number
 
 
 @dataclass
@@ -51,13 +51,14 @@ class DragResult:
 
     def cgs(self, p: Parameters) -> dict[str, float]:
         """The summary entries in CGS (forces on the cell of width w; torques about O)."""
-        tau, R, w = p.wall_shear_stress, p.cell_radius, p.ring_width
+        sc = Scaling.from_parameters(p)
+        tau, R, w = sc.flow_stress, sc.length, sc.width
         return {
-            "drag_force_dyn": self.fx * tau * R * w,
-            "lift_force_dyn": self.fy * tau * R * w,
-            "torque_dyn_cm": self.tz * tau * R**2 * w,
-            "drag_force_surface_dyn": self.fx_surface * tau * R * w,
-            "torque_surface_dyn_cm": self.tz_surface * tau * R**2 * w,
+            "drag_force_dyn": sc.flow_force(self.fx),
+            "lift_force_dyn": sc.flow_force(self.fy),
+            "torque_dyn_cm": sc.flow_torque(self.tz),
+            "drag_force_surface_dyn": sc.flow_force(self.fx_surface),
+            "torque_surface_dyn_cm": sc.flow_torque(self.tz_surface),
             "drag_per_shear_cm2": self.fx * R * w,
             "torque_per_shear_cm3": self.tz * R**2 * w,
             "pressure_drop_cell_dyn_cm2": self.pressure_drop_excess * tau,
@@ -81,6 +82,8 @@ class ExteriorFlow:
         h_cut: gap (units of R_c) below which the contact wedges are cut.
         cache: folder of cached .msh files (None: no cache).
     """
+
+    BODY = (channel.CELL, channel.CLOSURE)  # the cell's facets: its outline, the closures
 
     def __init__(self, comm: MPI.Comm, params: Parameters, degree: int = 2,
                  sizes: ChannelSizes | None = None, h_cut: float = 0.01,
@@ -123,14 +126,13 @@ class ExteriorFlow:
                                                                    **noslip})
         res = self.flow.solve(context=context)
         origin = (outline.centroid[0], 0.0)
-        f = self.flow.body_force([channel.CELL, channel.CLOSURE], origin)
+        f = self.flow.body_force(list(self.BODY), origin)
         # pressure drop: inlet mean minus outlet mean, minus the cell-free Poiseuille drop
         # 2 τ_w L / D (units of τ_w, lengths in R_c)
         ends = [self.comm.allreduce(fem.assemble_scalar(
             t.create([], meshed.mesh, {self.flow.templates.w: self.flow.w}, {},
                      meshed.facet_tags)), op=MPI.SUM) / H for t in self._pressure_templates]
-        length = 42.0
-        dp_excess = (ends[0] - ends[1]) - 2.0 * length / H
+        dp_excess = (ends[0] - ends[1]) - 2.0 * channel.LENGTH / H
         result = DragResult(
             fx=f["fx"], fy=f["fy_surface"], tz=f["tz"], fx_surface=f["fx_surface"],
             fy_surface=f["fy_surface"], tz_surface=f["tz_surface"],
@@ -140,8 +142,11 @@ class ExteriorFlow:
             self._tables(outline, result)
         return result
 
-    def _stress(self):
-        """σ(u, p) interpolated into discontinuous P(k-1) tensors (exact on straight cells)."""
+    def stress(self) -> fem.Function:
+        """σ = −p I + 2 ε(u) of the solved flow (μ = 1, units τ_w).
+
+        Interpolated into discontinuous P(k−1) tensors (exact on straight cells).
+        """
         msh = self.flow.mesh
         u, p = ufl.split(self.flow.w)
         k = self.flow.degree - 1
@@ -153,11 +158,11 @@ class ExteriorFlow:
 
     def _tables(self, outline: Outline, result: DragResult) -> None:
         """Stresses along the wall and the cell surface (Fig 5), in units of τ_w."""
-        sig = self._stress()
+        sig = self.stress()
         eps = 1e-7
         # wall, upstream and downstream of the cell: shear σ_xy, pressure −σ_yy
-        xs = np.concatenate([np.linspace(-16.0, outline.start[0], 300),
-                             np.linspace(outline.end[0], 26.0, 400)])
+        xs = np.concatenate([np.linspace(-channel.UPSTREAM, outline.start[0], 300),
+                             np.linspace(outline.end[0], channel.DOWNSTREAM, 400)])
         pts = np.column_stack([xs, np.full_like(xs, eps)])
         s = scifem.evaluate_function(sig, pts).reshape(-1, 2, 2)
         result.wall_table = {"x": xs, "shear": s[:, 0, 1], "normal": s[:, 1, 1]}
@@ -195,7 +200,6 @@ class ExteriorFlow:
         Collective. Returns the two paths.
         """
         from dolfinx_leuko.io.tables import write_vtx_step
-        from dolfinx_leuko.scaling import Scaling
 
         msh = self.flow.mesh
         k = self.flow.degree

@@ -28,12 +28,12 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 import basix.ufl
-import dolfinx
 import numpy as np
 import ufl
 from dolfinx import fem
 
 from dolfinx_leuko.forms import FormTemplate, abstract_domain
+from dolfinx_leuko.gather import gather_by_sigma
 from dolfinx_leuko.geometry.ring import RingMesh, sigma_of
 from dolfinx_leuko.physics import bonds as bond_physics
 from dolfinx_leuko.physics import shell as phys
@@ -193,6 +193,7 @@ class Shell:
         self.ksp = direct_solver(comm, prefix, mumps_icntl={7: 6, 14: 200})
         self.last: NewtonResult | None = None
         self.coupling = None  # a condensed operator added to the u equations (interior flow)
+        self._compiled: dict = {}  # forms of other modules on this shell (:meth:`compiled`)
 
     # -- parameters ------------------------------------------------------------------------
     def set_material(self, m: ShellMaterial) -> None:
@@ -275,15 +276,8 @@ class Shell:
         V = f.function_space
         n = V.dofmap.index_map.size_local
         bs = V.dofmap.index_map_bs
-        s = self.sigma(V)[:n]
-        vals = f.x.array[: n * bs].reshape(n, bs)
-        allv = self.comm.gather((s, vals), root=0)
-        if self.comm.rank != 0:
-            return np.zeros(0), np.zeros((0, bs))
-        s = np.concatenate([a for a, _ in allv])
-        vals = np.concatenate([b for _, b in allv])
-        order = np.lexsort((np.arange(len(s)), s))
-        return s[order], vals[order]
+        return gather_by_sigma(self.comm, self.sigma(V)[:n], f.x.array[: n * bs].reshape(n, bs),
+                               root=0)
 
     def u_dof_table(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The displacement dofs of all ranks, sorted by σ, on every rank.
@@ -305,12 +299,7 @@ class Shell:
         vert = np.unique(np.round(sigma_of(geo.x[geo.dofmap[:nc, :2].ravel(), :2]), 11))
         is_v = np.isin(np.round(s, 11), vert)
         gi = start + np.column_stack([2 * np.arange(n), 2 * np.arange(n) + 1])
-        parts = self.comm.allgather((s, is_v, gi))
-        s = np.concatenate([a for a, _, _ in parts])
-        is_v = np.concatenate([b_ for _, b_, _ in parts])
-        gi = np.concatenate([c for _, _, c in parts])
-        order = np.argsort(s)
-        return s[order], is_v[order], gi[order]
+        return gather_by_sigma(self.comm, s, is_v, gi)
 
     def shape(self) -> np.ndarray:
         """Current positions x(σ) at the P2 nodes, sorted by σ (rank 0)."""
@@ -321,6 +310,19 @@ class Shell:
 
         x = position(s) + u
         return np.column_stack([s, x])
+
+    def shape_everywhere(self) -> np.ndarray:
+        """(σ, x, y) at the P2 nodes, sorted by σ, as :meth:`shape` but on every rank."""
+        return self.comm.bcast(self.shape(), root=0)
+
+    def compiled(self, key: str, build):
+        """The form ``build()`` on this shell's own functions, compiled once per shell.
+
+        It serves every later call: the functions it reads are updated in place.
+        """
+        if key not in self._compiled:
+            self._compiled[key] = build()
+        return self._compiled[key]
 
     def diagnostics(self) -> dict:
         """Scalar diagnostics: shape measures, area and its error, stretch/tension ranges."""
@@ -353,11 +355,6 @@ class Shell:
     def destroy(self) -> None:
         """Free the PETSc solver."""
         self.ksp.destroy()
-
-
-def dolfinx_version_ok() -> bool:
-    """The block forms use the DOLFINx 0.9 API."""
-    return dolfinx.__version__.startswith("0.9")
 
 
 def _cell_table(f: fem.Function) -> list[tuple[float, float, np.ndarray, np.ndarray]]:

@@ -228,6 +228,15 @@ class StationaryFlow:
         r.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         return r
 
+    def dirichlet_dofs(self, tags) -> tuple[np.ndarray, np.ndarray]:
+        """The local velocity dofs of the Dirichlet boundaries ``tags``, in the order given.
+
+        Their indices in the mixed space W and in the collapsed velocity space.
+        """
+        wd = np.concatenate([self._bc_dofs[t][0] for t in tags])
+        vd = np.concatenate([self._bc_dofs[t][1] for t in tags])
+        return wd, vd
+
     def body_field(self, tags: list[int], motion: Callable) -> fem.Function:
         """A velocity field equal to ``motion(x)`` at the dofs of ``tags``, zero elsewhere.
 
@@ -238,8 +247,7 @@ class StationaryFlow:
         V, _ = self.W.sub(0).collapse()
         g = fem.Function(V)
         g.interpolate(motion)
-        wd = np.concatenate([self._bc_dofs[t][0] for t in tags])
-        vd = np.concatenate([self._bc_dofs[t][1] for t in tags])
+        wd, vd = self.dirichlet_dofs(tags)
         phi = fem.Function(self.W)
         phi.x.array[wd] = g.x.array[vd]
         phi.x.scatter_forward()

@@ -54,7 +54,7 @@ from pathlib import Path
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from dolfinx_leuko.bonds import BondState, KineticsData
+from dolfinx_leuko.bonds import BondState, KineticsData, crossing_time
 from dolfinx_leuko.closure import FluidResultant, KineticLoad, ModelOptions
 from dolfinx_leuko.continuation import ramp_fluid_load
 from dolfinx_leuko.coupling import conservative_fluid_force, fluid_traction_on_shell, shell_outline
@@ -233,7 +233,7 @@ class Adhesion:
 
     # -- state ------------------------------------------------------------------------------
     def _shape(self) -> np.ndarray:
-        return self.comm.bcast(self.shell.shape(), root=0)[:, 1:]
+        return self.shell.shape_everywhere()[:, 1:]
 
     def functions(self) -> dict:
         """The shell's distributed unknowns and fields, by the name a checkpoint gives them."""
@@ -372,9 +372,8 @@ class Adhesion:
         self.dt = dt * min(1.5, max(0.25, r["shape_tol"] / self.R / max(move, 1e-300)))
         # t_p: N_b at the trailing end of the t0 zone crosses N_bc
         Ne = self.edge_density()
-        if self.t_p is None and Ne <= bonds.N_c < self.N_edge_prev:
-            a, b = math.log(self.N_edge_prev), math.log(max(Ne, 1e-300))
-            self.t_p = self.t - dt + dt * (math.log(bonds.N_c) - a) / (b - a)
+        if self.t_p is None:
+            self.t_p = crossing_time(self.t, dt, self.N_edge_prev, Ne, bonds.N_c)
         self.N_edge_prev = Ne
         self.x_new = x_new
         return {"dt": dt, "newton": res.iterations, "cuts": cuts, "move": move,

@@ -13,7 +13,10 @@ import math
 
 import numpy as np
 
+from dolfinx_leuko.coupling import applied_fluid_resultant
+from dolfinx_leuko.gather import gather_by_sigma
 from dolfinx_leuko.physics.peeling_zone import contact_run, peeling_zone
+from dolfinx_leuko.scaling import Scaling
 
 
 def wall_contact_length(shell, bond_length: float) -> float:
@@ -24,7 +27,7 @@ def wall_contact_length(shell, bond_length: float) -> float:
     membrane onto the wall's repulsion (bonded or not yet bonded). Being a weighted integral over
     the shape, it varies smoothly with the shape (and with the parameters, for fitting).
     """
-    xs = shell.comm.bcast(shell.shape(), root=0)
+    xs = shell.shape_everywhere()
     x, y = xs[:, 1], xs[:, 2]
     dx = np.abs(np.roll(x, -1) - x)
     ym = 0.5 * (y + np.roll(y, -1))
@@ -34,27 +37,16 @@ def wall_contact_length(shell, bond_length: float) -> float:
 
 def diagnostics(sim, extra: dict) -> dict:
     """The diagnostics of the current state (docs/model.md §7.4; CGS, lengths in µm)."""
-    from dolfinx_leuko.scenes.equilibrium import _applied_fluid_resultant
-
     shell, bonds = sim.shell, sim.bonds
-    R, B, w = sim.R, sim.B, sim.w
+    R = sim.R
     d = shell.diagnostics()
     xi, vec = bonds.stretch()
     x = bonds.positions()
-    N = bonds.N.x.array
     n = bonds.N.function_space.dofmap.index_map.size_local
-    parts = sim.comm.allgather((bonds.sigma[:n], N[:n], xi[:n], vec[:n], x[:n]))
-    s = np.concatenate([a[0] for a in parts])
-    order = np.argsort(s, kind="stable")
-    s = s[order]
-    Nn, xin, vecn, xn = (np.concatenate([a[k] for a in parts])[order] for k in (1, 2, 3, 4))
     # one entry per material point: at a cell end the two DG1 values differ only where a
     # bonded zone ends; the bonded side's (larger N) is kept, whatever the ranks' order
-    key = np.round(s, 12)
-    first = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
-    pick = np.array([a + int(np.argmax(Nn[a:b])) for a, b in
-                     zip(first, np.r_[first[1:], len(s)])], dtype=int)
-    s, Nn, xin, vecn, xn = s[pick], Nn[pick], xin[pick], vecn[pick], xn[pick]
+    s, Nn, xin, vecn, xn = gather_by_sigma(sim.comm, bonds.sigma[:n], bonds.N.x.array[:n],
+                                           xi[:n], vec[:n], x[:n], merge="max")
     bonded = contact_run(s, Nn > bonds.N_c)
     out = {"t_s": sim.t, "dt_s": extra.get("dt", 0.0)}
     if bonded.any():
@@ -72,9 +64,8 @@ def diagnostics(sim, extra: dict) -> dict:
         lc, delta, mean_tilt, zone, share = 0.0, 0.0, None, None, None
     nan = float("nan")
     fx_b, fy_b = shell.bond_resultant()
-    ax, ay = _applied_fluid_resultant(shell)
-    unit = B / R**2 * w
-    tau = sim.tau  # the flow acting now (τ_w0 at t0 of a flow onset)
+    ax, ay = applied_fluid_resultant(shell)
+    sc = Scaling.from_parameters(sim.p).with_flow_stress(sim.tau)  # the flow acting now
     fr = sim.flow_result
     out.update({
         "contact_length_um": lc * R * 1e4,
@@ -83,8 +74,8 @@ def diagnostics(sim, extra: dict) -> dict:
         "width_um": d["width"] * R * 1e4, "shape_ratio": d["height"] / d["width"],
         "tension_zone_um": delta * R * 1e4,
         "tension_zone_ratio": delta / lc if lc > 0 else float("nan"),
-        "drag_force_dyn": fr.fx * tau * R * w, "lift_force_dyn": fr.fy * tau * R * w,
-        "torque_dyn_cm": fr.tz * tau * R**2 * w,
+        "drag_force_dyn": sc.flow_force(fr.fx), "lift_force_dyn": sc.flow_force(fr.fy),
+        "torque_dyn_cm": sc.flow_torque(fr.tz),
         "bond_tilt_deg": float("nan") if mean_tilt is None else mean_tilt,
         # the paper's δ-zone balance on this state, whatever the closure: the angle of the
         # bond force resultant, the bonds in δ, their load and the stretch if they shared it
@@ -94,7 +85,7 @@ def diagnostics(sim, extra: dict) -> dict:
         "peeling_zone_bonds": nan if share is None else share.bonds,
         "peeling_zone_load_dyn": nan if share is None else share.force,
         "shared_stretch_nm": nan if share is None else share.stretch_cm * 1e7,
-        "bond_force_x_dyn": fx_b * unit, "bond_force_y_dyn": fy_b * unit,
+        "bond_force_x_dyn": sc.shell_force(fx_b), "bond_force_y_dyn": sc.shell_force(fy_b),
         "edge_density_ratio": sim.edge_density() / (sim.data.initial * R**2),
         "area_error": d["area_error"],
         "force_balance_residual": math.hypot(d["resultant_x"], d["resultant_y"])

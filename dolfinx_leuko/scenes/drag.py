@@ -161,7 +161,6 @@ def run(scene: Scene, out: Path, comm) -> dict:
         outline = outline_of(scene, geo, resol, p)
     except ParameterError as e:
         raise SceneError(str(e)) from None
-    R = p.cell_radius
     h_cut = outline.start[1]
     sizes = ChannelSizes(wedge=max(h_cut, 0.0025)).refined(2.0**resol.level)
     if comm.rank == 0:
@@ -169,6 +168,17 @@ def run(scene: Scene, out: Path, comm) -> dict:
                     f"{p.wall_shear_stress:g} dyn/cm^2, level {resol.level}, P{resol.degree}/"
                     f"P{resol.degree - 1}, {comm.size} rank(s)")
     flow = ExteriorFlow(comm, p, degree=resol.degree, sizes=sizes, h_cut=h_cut)
+    try:
+        return _solve_and_write(scene, out, comm, p, geo, resol, outline, flow, t_start)
+    finally:
+        flow.flow.destroy()
+
+
+def _solve_and_write(scene: Scene, out: Path, comm, p, geo: DragShape, resol: DragMesh,
+                     outline: shapes.Outline, flow: ExteriorFlow, t_start: float) -> dict:
+    """The flow around ``outline``: its summary, wall and cell stress tables, fields, plot."""
+    R = p.cell_radius
+    h_cut = outline.start[1]
     try:
         res = flow.solve(outline, context=f"scene '{scene.name}'")
     except shapes.ShapeError as e:
@@ -223,5 +233,4 @@ def run(scene: Scene, out: Path, comm) -> dict:
                     f"{summary['goldman_drag_force_dyn']:.4e}), T_z = {cgs['torque_dyn_cm']:.4e} "
                     f"dyn cm, tau_max/tau_w = {cgs['peak_cell_shear_ratio']:.3f}, "
                     f"{res.ndofs} dofs, {summary['wall_time_s']:.1f} s -> {out}")
-    flow.flow.destroy()
     return summary

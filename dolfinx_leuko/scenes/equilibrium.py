@@ -24,7 +24,12 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from dolfinx_leuko.continuation import FLUID_FIELDS, ramp_fluid_load
-from dolfinx_leuko.coupling import conservative_fluid_force, fluid_traction_on_shell, shell_outline
+from dolfinx_leuko.coupling import (
+    applied_fluid_resultant,
+    conservative_fluid_force,
+    fluid_traction_on_shell,
+    shell_outline,
+)
 from dolfinx_leuko.geometry.channel import ChannelSizes
 from dolfinx_leuko.io.tables import provenance, write_csv, write_json, write_resolved
 from dolfinx_leuko.log import logger
@@ -34,6 +39,7 @@ from dolfinx_leuko.physics.peeling_zone import peeling_zone
 from dolfinx_leuko.problems.adhered_ring import AdhesionSetup, bond_profile, solve_adhered_ring
 from dolfinx_leuko.problems.exterior_flow import ExteriorFlow
 from dolfinx_leuko.problems.shell import ShellMaterial
+from dolfinx_leuko.scaling import Scaling
 from dolfinx_leuko.scene import Scene, SceneError, describe_error
 from dolfinx_leuko.solvers import SolverError
 
@@ -75,104 +81,88 @@ def solve_equilibrium(comm, p, contact_length: float, level: int = 1, edge: floa
     hc = h_cut / R
     flow = ExteriorFlow(comm, p, sizes=ChannelSizes(wedge=max(hc, 0.0025)).refined(2.0**level),
                         h_cut=hc)
-    stress_ratio = p.wall_shear_stress * R**3 / B
-    force_ratio = stress_ratio  # τ_w R_c (force per width) in units of B/R_c²
-    history = []
-    x_prev = shell.comm.bcast(shell.shape(), root=0)[:, 1:]
-    if not apply_flow:
-        return {"shell": shell, "setup": setup, "flow": flow, "flow_result": None,
-                "bonds": bond_profile(shell, setup), "diagnostics": shell.diagnostics(),
-                "history": history, "fluid": None,
-                "bond_resultant": shell.bond_resultant(), "applied_fluid": (0.0, 0.0),
-                "stress_ratio": stress_ratio}
+    try:  # a failure frees the PETSc objects of the shell and the flow
+        stress_ratio = p.wall_shear_stress * R**3 / B
+        force_ratio = stress_ratio  # τ_w R_c (force per width) in units of B/R_c²
+        history = []
+        x_prev = shell.shape_everywhere()[:, 1:]
+        if not apply_flow:
+            return {"shell": shell, "setup": setup, "flow": flow, "flow_result": None,
+                    "bonds": bond_profile(shell, setup), "diagnostics": shell.diagnostics(),
+                    "history": history, "fluid": None,
+                    "bond_resultant": shell.bond_resultant(), "applied_fluid": (0.0, 0.0),
+                    "stress_ratio": stress_ratio}
 
-    def flow_on(shape_iteration):
-        outline, nodes = shell_outline(shell, hc)
-        r = flow.solve(outline, context=f"equilibrium iteration {shape_iteration}",
-                       tables=False)
-        return r, nodes
+        def flow_on(shape_iteration):
+            outline, nodes = shell_outline(shell, hc)
+            r = flow.solve(outline, context=f"equilibrium iteration {shape_iteration}",
+                           tables=False)
+            return r, nodes
 
-    # 1. the drag on the initial shape, ramped in by continuation: the bonds resist it by
-    #    tilting, a geometric stiffness that is nil at zero load (no damping helps there)
-    names = FLUID_FIELDS
+        # 1. the drag on the initial shape, ramped in by continuation: the bonds resist it by
+        #    tilting, a geometric stiffness that is nil at zero load (no damping helps there)
+        names = FLUID_FIELDS
 
-    def transfer(scale):
-        """Follower traction fields plus the conservative correction (exact resultant)."""
-        fluid_traction_on_shell(flow, shell, nodes, hc, scale * stress_ratio)
-        return conservative_fluid_force(flow, shell, nodes, scale * force_ratio,
-                                        over_fields=True)
+        def transfer(scale):
+            """Follower traction fields plus the conservative correction (exact resultant)."""
+            fluid_traction_on_shell(flow, shell, nodes, hc, scale * stress_ratio)
+            return conservative_fluid_force(flow, shell, nodes, scale * force_ratio,
+                                            over_fields=True)
 
-    res, nodes = flow_on(1)
-    fluid = transfer(1.0)
-    ramp_fluid_load(shell, lambda f: shell.solve(context=f"equilibrium: drag ramp {f:.3g}",
-                                                 max_it=30))
-    full = [shell.fields[n].x.array.copy() for n in names]
-    # 2. fixed point on the shape: flow around the current shape, shell under it
-    old = full
-    fluid_total = fluid
-    for k in range(max_iterations):
-        x = shell.comm.bcast(shell.shape(), root=0)[:, 1:]
-        dx = float(np.abs(x - x_prev).max())
-        x_prev = x
-        history.append({"iteration": k + 1, "shape_change": dx, "drag_volume_method": res.fx,
-                        "newton": shell.last.iterations})
-        if log is not None:
-            log(history[-1])
-        if k > 0 and dx < tol:
-            break
-        res, nodes = flow_on(k + 2)
-        if dx < 100 * tol:
-            # near the fixed point: no relaxation, and the correction matched to the
-            # final shape, so that the resultant handed over is the flow's to round-off
-            fluid_total = transfer(1.0)
+        res, nodes = flow_on(1)
+        fluid = transfer(1.0)
+        ramp_fluid_load(shell, lambda f: shell.solve(context=f"equilibrium: drag ramp {f:.3g}",
+                                                     max_it=30))
+        full = [shell.fields[n].x.array.copy() for n in names]
+        # 2. fixed point on the shape: flow around the current shape, shell under it
+        old = full
+        fluid_total = fluid
+        for k in range(max_iterations):
+            x = shell.shape_everywhere()[:, 1:]
+            dx = float(np.abs(x - x_prev).max())
+            x_prev = x
+            history.append({"iteration": k + 1, "shape_change": dx,
+                            "drag_volume_method": res.fx, "newton": shell.last.iterations})
+            if log is not None:
+                log(history[-1])
+            if k > 0 and dx < tol:
+                break
+            res, nodes = flow_on(k + 2)
+            if dx < 100 * tol:
+                # near the fixed point: no relaxation, and the correction matched to the
+                # final shape, so that the resultant handed over is the flow's to round-off
+                fluid_total = transfer(1.0)
+            else:
+                fluid_total = transfer(1.0)
+                for n, b in zip(names, old):
+                    f = shell.fields[n].x.array
+                    f[:] = relax * f + (1 - relax) * b
+            old = [shell.fields[n].x.array.copy() for n in names]
+            shell.solve(context=f"equilibrium iteration {k + 1}", max_it=30)
         else:
-            fluid_total = transfer(1.0)
-            for n, b in zip(names, old):
-                shell.fields[n].x.array[:] = relax * shell.fields[n].x.array + (1 - relax) * b
-        old = [shell.fields[n].x.array.copy() for n in names]
-        shell.solve(context=f"equilibrium iteration {k + 1}", max_it=30)
-    else:
-        raise SolverError(f"shell-flow iteration did not converge in {max_iterations} "
-                          f"iterations (last shape change {dx:.3g} R_c)",
-                          context="equilibrium")
-    bp = bond_profile(shell, setup)
-    d = shell.diagnostics()
-    fx_b, fy_b = shell.bond_resultant()
-    # tractions applied to the shell (units B/R³ × R): their resultant against the bonds'
-    applied = _applied_fluid_resultant(shell)
-    return {"shell": shell, "setup": setup, "flow": flow, "flow_result": res,
-            "bonds": bp, "diagnostics": d, "history": history, "fluid": fluid_total,
-            "bond_resultant": (fx_b, fy_b), "applied_fluid": applied,
-            "stress_ratio": stress_ratio}
-
-
-def _applied_fluid_resultant(shell):
-    """Resultant of the fluid traction fields as the shell carries them (units B/R²).
-
-    The two forms are compiled once per shell (they read its functions in place).
-    """
-    import ufl
-    from dolfinx import fem
-
-    from dolfinx_leuko.coupling import _shell_form
-    from dolfinx_leuko.physics import shell as phys
-
-    def build():
-        kin = phys.Kinematics(shell.ring.mesh, shell.w[0], shell.w[1])
-        f = phys.surface_traction(kin, shell.fields["traction_n"], shell.fields["traction_t"])
-        f = f + shell.fields["fluid_force"]
-        dS = ufl.Measure("dx", domain=shell.ring.mesh, metadata={"quadrature_degree": 6})
-        return [fem.form(f[i] * dS) for i in range(2)]
-
-    forms = _shell_form(shell, "applied_fluid_resultant", build)
-    return tuple(shell.comm.allreduce(fem.assemble_scalar(a)) for a in forms)
+            raise SolverError(f"shell-flow iteration did not converge in {max_iterations} "
+                              f"iterations (last shape change {dx:.3g} R_c)",
+                              context="equilibrium")
+        bp = bond_profile(shell, setup)
+        d = shell.diagnostics()
+        fx_b, fy_b = shell.bond_resultant()
+        # tractions applied to the shell (units B/R³ × R): their resultant against the bonds'
+        applied = applied_fluid_resultant(shell)
+        return {"shell": shell, "setup": setup, "flow": flow, "flow_result": res,
+                "bonds": bp, "diagnostics": d, "history": history, "fluid": fluid_total,
+                "bond_resultant": (fx_b, fy_b), "applied_fluid": applied,
+                "stress_ratio": stress_ratio}
+    except BaseException:
+        shell.destroy()
+        flow.flow.destroy()
+        raise
 
 
 def summarize(p, out: dict) -> dict:
     """The summary entries (CGS) of an equilibrium state."""
-    R, B, w = p.cell_radius, p.bending_stiffness, p.ring_width
+    R, B = p.cell_radius, p.bending_stiffness
     shell, bp, d, res = out["shell"], out["bonds"], out["diagnostics"], out["flow_result"]
-    xs = shell.comm.bcast(shell.shape(), root=0)
+    xs = shell.shape_everywhere()
     setup = out["setup"]
     zone = 0.5 * setup.zone_length
     inz = np.abs(xs[:, 0]) <= zone + 1e-12
@@ -186,18 +176,17 @@ def summarize(p, out: dict) -> dict:
     tilt = float(np.sum(force * bp["tilt_deg"]) / max(np.sum(force), 1e-300))
     fx_b, fy_b = out["bond_resultant"]
     ax, ay = out["applied_fluid"]
-    tau = p.wall_shear_stress
-    unit_force = B / R**2 * w  # shell force units × width → dyn
-    drag = res.fx * tau * R * w
-    applied = ax * unit_force
+    sc = Scaling.from_parameters(p)
+    drag = sc.flow_force(res.fx)
+    applied = sc.shell_force(ax)
     return {
         "shape_height_um": d["height"] * R * 1e4, "shape_width_um": d["width"] * R * 1e4,
         "shape_ratio": d["height"] / d["width"], "contact_length_um": Lc * R * 1e4,
         "tension_zone_um": delta * R * 1e4, "tension_zone_ratio": delta / Lc if Lc else None,
         "bond_tilt_deg": tilt,
-        "drag_force_dyn": drag, "torque_dyn_cm": res.tz * tau * R**2 * w,
+        "drag_force_dyn": drag, "torque_dyn_cm": sc.flow_torque(res.tz),
         "applied_fluid_force_dyn": applied,
-        "bond_force_dyn": [fx_b * unit_force, fy_b * unit_force],
+        "bond_force_dyn": [sc.shell_force(fx_b), sc.shell_force(fy_b)],
         "max_bond_force_dyn": bp["max_force"] * B / R,
         "force_balance_residual": math.hypot(d["resultant_x"], d["resultant_y"])
         / max(math.hypot(ax, ay), 1e-300),
@@ -252,32 +241,34 @@ def run(scene: Scene, out_dir: Path, comm) -> dict:
                     f"dyn/cm^2, L_c0 = {lc * 1e4:g} um")
     state = solve_equilibrium(comm, p, lc, tab.level, edge, h_cut, tab.tol, tab.relax,
                               tab.max_iterations, log)
-    summary = {"scene": scene.name, "kind": "equilibrium", **summarize(p, state),
-               "wall_time_s": time.perf_counter() - t0, "parameters": p.values,
-               "provenance": provenance(),
-               "paper": {"tension_zone_ratio": "0.02-0.04", "bond_tilt_deg": "45.5-65"}}
-    R_um = p.cell_radius * 1e4
-    shell = state["shell"]
-    xs = shell.comm.bcast(shell.shape(), root=0)
-    write_csv(out_dir / "shape.csv", {"sigma_um": xs[:, 0] * R_um, "x_um": xs[:, 1] * R_um,
-                                      "y_um": xs[:, 2] * R_um}, comm)
-    bp = state["bonds"]
-    write_csv(out_dir / "bonds.csv", {"sigma_um": bp["sigma"] * R_um,
-                                      "stretch_nm": bp["stretch"] * R_um * 1e3,
-                                      "force_dyn": bp["force"] * p.bending_stiffness
-                                      / p.cell_radius, "tilt_deg": bp["tilt_deg"]}, comm)
-    write_json(out_dir / "summary.json", summary, comm)
-    write_resolved(out_dir, scene, {"equilibrium": tab.model_dump()}, comm)
-    if comm.rank == 0:
-        _plot(out_dir / "equilibrium.png", xs, bp, p, summary)
-        logger.info(f"H_c/W_c = {summary['shape_ratio']:.3f}, L_c = "
-                    f"{summary['contact_length_um']:.3f} um, delta/L_c = "
-                    f"{summary['tension_zone_ratio']:.4f}, tilt = "
-                    f"{summary['bond_tilt_deg']:.1f} deg, "
-                    f"F_s = {summary['drag_force_dyn']:.4e} dyn, balance "
-                    f"{summary['force_balance_residual']:.1e} -> {out_dir}")
-    shell.destroy()
-    state["flow"].flow.destroy()
+    try:
+        summary = {"scene": scene.name, "kind": "equilibrium", **summarize(p, state),
+                   "wall_time_s": time.perf_counter() - t0, "parameters": p.values,
+                   "provenance": provenance(),
+                   "paper": {"tension_zone_ratio": "0.02-0.04", "bond_tilt_deg": "45.5-65"}}
+        R_um = p.cell_radius * 1e4
+        shell = state["shell"]
+        xs = shell.shape_everywhere()
+        write_csv(out_dir / "shape.csv", {"sigma_um": xs[:, 0] * R_um, "x_um": xs[:, 1] * R_um,
+                                          "y_um": xs[:, 2] * R_um}, comm)
+        bp = state["bonds"]
+        write_csv(out_dir / "bonds.csv", {"sigma_um": bp["sigma"] * R_um,
+                                          "stretch_nm": bp["stretch"] * R_um * 1e3,
+                                          "force_dyn": bp["force"] * p.bending_stiffness
+                                          / p.cell_radius, "tilt_deg": bp["tilt_deg"]}, comm)
+        write_json(out_dir / "summary.json", summary, comm)
+        write_resolved(out_dir, scene, {"equilibrium": tab.model_dump()}, comm)
+        if comm.rank == 0:
+            _plot(out_dir / "equilibrium.png", xs, bp, p, summary)
+            logger.info(f"H_c/W_c = {summary['shape_ratio']:.3f}, L_c = "
+                        f"{summary['contact_length_um']:.3f} um, delta/L_c = "
+                        f"{summary['tension_zone_ratio']:.4f}, tilt = "
+                        f"{summary['bond_tilt_deg']:.1f} deg, "
+                        f"F_s = {summary['drag_force_dyn']:.4e} dyn, balance "
+                        f"{summary['force_balance_residual']:.1e} -> {out_dir}")
+    finally:
+        state["shell"].destroy()
+        state["flow"].flow.destroy()
     return summary
 
 

@@ -21,18 +21,15 @@ peeling and then relieved (at a large pull) do not count. The time hardly depend
 threshold (``benchmarks/peel.py`` tabulates 1, 2 and 4 L_b, the bonded length falling below
 0.1 µm and the fronts meeting). It is not the first rupture at the zone end
 (``first_rupture``, the paper's t_p). The peeling fronts slow down as the bonded patch
-shrinks (at 0.25 dyn/cm they nearly stall at about 0.4 µm from 1.2 s on) and the last patch
-decays at about K−0 until the runaway; the pull keeps the membrane off the formation range, so
-the bond total only falls. Under refinement of the S-mesh and the step together the
-detachment time converges at second order (``benchmarks/peel.py``, ``benchmarks/README.md``).
+shrinks and the last patch decays at about K−0 until the runaway; the pull keeps the membrane
+off the formation range, so the bond total only falls. The measured times, their convergence
+under refinement and the fronts' course are in ``benchmarks/README.md`` (``benchmarks/peel.py``).
 
 The wall. The membrane is kept off the wall by the repulsion of ``parameters.
 repulsion_reach``; its stiffness ``load.repulsion_stiffness`` (units B/R_c³ per reference
 length, default 1e6) is stiff enough that the base pressed onto the wall stays near the
-bond length (1.2 nm above it at the centre at the start, Table 1 at 0.25 dyn/cm). On a
-soft wall (1e4, the adhered-ring default) the pressed base sinks further and bonds re-form
-under it during the peeling (at 0.128 dyn/cm, 40 nm elements: the bond total rises again
-between 4 and 5 s, and the ring comes off at 7.49 s).
+bond length. On a soft wall (1e4, the adhered-ring default) the pressed base sinks further
+and bonds re-form under it during the peeling (``benchmarks/README.md``).
 
 If no equilibrium is found even for a tiny step, the run stops there and says so
 (``stopped`` in the summary), telling a limit point (the tangent stiffness nearly singular)
@@ -56,7 +53,7 @@ from mpi4py import MPI
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
-from dolfinx_leuko.bonds import BondState, KineticsData
+from dolfinx_leuko.bonds import BondState, KineticsData, crossing_time
 from dolfinx_leuko.io.tables import provenance, write_csv, write_json, write_resolved
 from dolfinx_leuko.log import logger
 from dolfinx_leuko.params import ParameterError, quantity
@@ -158,6 +155,17 @@ def simulate(comm, p, zone_length: float, pull: float, edge: float, t_end: float
     material = ShellMaterial.from_parameters(p)
     shell = solve_adhered_ring(comm, material, p.reference_area / R**2, setup,
                                context="peel: initial equilibrium")
+    try:
+        return _march(shell, setup, p, t_end, max_change, max_step, law, keep_profiles,
+                      progress, detach_stretch)
+    finally:
+        shell.destroy()
+
+
+def _march(shell, setup: AdhesionSetup, p, t_end: float, max_change: float, max_step: float,
+           law: str, keep_profiles: int, progress, detach_stretch: float) -> PeelHistory:
+    """The time steps of :func:`simulate` from the initial equilibrium ``shell``."""
+    R = p.cell_radius
     lam0 = softest_eigenvalue(shell)
     data = KineticsData.from_parameters(p, law)
     bonds = BondState(shell, data, R, setup.bond_length, reach=setup.bond_length)
@@ -232,10 +240,8 @@ def simulate(comm, p, zone_length: float, pull: float, edge: float, t_end: float
         h.residual.append(res.history[-1])
         s, N = record()
         Ne = edge_value(s, N)
-        if h.first_rupture is None and Ne <= bonds.N_c < N_edge_prev:
-            # log-linear interpolation in time of N at the zone end
-            a, b = math.log(N_edge_prev), math.log(max(Ne, 1e-300))
-            h.first_rupture = t - dt + dt * (math.log(bonds.N_c) - a) / (b - a)
+        if h.first_rupture is None:  # N at the zone end through N_bc
+            h.first_rupture = crossing_time(t, dt, N_edge_prev, Ne, bonds.N_c)
         N_edge_prev = Ne
         if levels and h.bonded_length[-1] < levels[0]:
             while levels and h.bonded_length[-1] < levels[0]:
@@ -268,7 +274,6 @@ def simulate(comm, p, zone_length: float, pull: float, edge: float, t_end: float
         h.detachment = h.runaway_time(detach_stretch)
         if h.detachment is None:
             h.detachment = h.fronts_meet
-    shell.destroy()
     return h
 
 
