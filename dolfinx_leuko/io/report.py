@@ -200,22 +200,39 @@ def _unique(runs: list[Run], key) -> list[Run]:
     return [seen[k] for k in sorted(seen)]
 
 
+ROWS: list = []
+
+
+def row(fn):
+    """Register a statement: ``fn(c)`` gives its Row (or Rows); the report keeps this order."""
+    ROWS.append(fn)
+    return fn
+
+
 def build_rows(c: Collection) -> list[Row]:
     """The paper's statements with our numbers (one table per closure)."""
     rows = []
-    adh = c.of("adhesion")
-    drag = c.of("drag")
-    # N_b0
+    for fn in ROWS:
+        out = fn(c)
+        rows += out if isinstance(out, list) else [out]
+    return rows
+
+
+@row
+def _bond_density(c: Collection) -> Row:
     r = Row("initial bond density N_b0 (eq 10), N_r = N_l = 3e10 cm⁻²", "1.3e10 cm⁻²")
     cand = [x for x in c.runs if "initial_bond_density_cm2" in x.summary and x.is_table1()]
     if cand:
         v = cand[0].summary["initial_bond_density_cm2"]
         r.ours, r.source = f"{v:.4g} cm⁻²", cand[0].source()
         r.judge(abs(v - 1.3e10) / 1.3e10 <= 0.05, "within 5 % of 1.3e10 cm⁻²")
-    rows.append(r)
-    # peak shear on the cell
+    return r
+
+
+@row
+def _peak_shear(c: Collection) -> Row:
     r = Row("peak shear stress on the cell τ_max/τ_w (t0)", "≈ 2.5")
-    cand = [x for x in drag if "peak_cell_shear_ratio" in x.summary and x.is_t0_cap()]
+    cand = [x for x in c.of("drag") if "peak_cell_shear_ratio" in x.summary and x.is_t0_cap()]
     if cand:
         v = [x.summary["peak_cell_shear_ratio"] for x in cand]
         r.ours = f"{min(v):.2f}–{max(v):.2f} ({len(v)} drag runs)"
@@ -223,10 +240,13 @@ def build_rows(c: Collection) -> list[Row]:
         r.judge(min(abs(np.array(v) - 2.5)) <= 0.5, "some run within ± 0.5 of 2.5")
         r.notes = ("our rigid t0 cap protrudes further into the flow than the flattened "
                    "cells of the paper; an aspect-0.3 ellipse gives ≈ 1.9")
-    rows.append(r)
-    # pressure difference
+    return r
+
+
+@row
+def _pressure_difference(c: Collection) -> Row:
     r = Row("pressure difference over the cell, τ_w = 3–9 dyn/cm²", "14–45 dyn/cm²")
-    cand = sorted([x for x in drag if "pressure_difference_cell_dyn_cm2" in x.summary
+    cand = sorted([x for x in c.of("drag") if "pressure_difference_cell_dyn_cm2" in x.summary
                    and 2.9 <= _tau(x) <= 9.1], key=_tau)
     if cand:
         lo, hi = (cand[0].summary["pressure_difference_cell_dyn_cm2"],
@@ -235,11 +255,15 @@ def build_rows(c: Collection) -> list[Row]:
                   f"dyn/cm² (max − min on the cell surface)")
         r.source = cand[0].source()
         r.judge(lo >= 0.5 * 14 and hi <= 2 * 45, "within a factor 2 of 14–45 dyn/cm²: 7–90")
-    rows.append(r)
-    # drag force range
+    return r
+
+
+@row
+def _drag_force(c: Collection) -> Row:
     r = Row("drag force F_s on the adhered cell, τ_w = 3–9", "1.3–2.3e-5 dyn; F_s/τ_w falls "
             "with τ_w")
-    cand = _unique([x for x in adh if x.is_table1() and 2.9 <= _tau(x) <= 9.1], _tau)
+    cand = _unique([x for x in c.of("adhesion") if x.is_table1() and 2.9 <= _tau(x) <= 9.1],
+                   _tau)
     key = "drag_force_tp_dyn"
     if not cand:
         cand = _unique([x for x in c.of("equilibrium") if 2.9 <= _tau(x) <= 9.1], _tau)
@@ -255,19 +279,26 @@ def build_rows(c: Collection) -> list[Row]:
         in_range = all(0.5e-5 <= v <= 5e-5 for _, v in f)
         r.judge(in_range and bool(falls), "every F_s in 0.5e-5–5e-5 dyn (the paper's within "
                 "a factor 2.6) and F_s/τ_w falling", partly=in_range or bool(falls))
-    rows.append(r)
-    # Goldman
+    return r
+
+
+@row
+def _goldman(c: Collection) -> Row:
     r = Row("2D ring drag against the 3D sphere (Goldman, Cox & Brenner)",
             "the sphere's drag is much larger (Fig 6)")
-    cand = [x for x in drag if x.summary.get("goldman_drag_force_dyn") and x.is_t0_cap()]
+    cand = [x for x in c.of("drag") if x.summary.get("goldman_drag_force_dyn")
+            and x.is_t0_cap()]
     if cand:
         ratios = [x.summary["drag_force_dyn"] / x.summary["goldman_drag_force_dyn"]
                   for x in cand]
         r.ours = f"F_s(ring)/F(sphere) = {min(ratios):.2f}–{max(ratios):.2f}"
         r.source = cand[0].source()
         r.judge(max(ratios) < 1, "the ratio below 1 in every run")
-    rows.append(r)
-    # Fig 7 minimum
+    return r
+
+
+@row
+def _fig7_minimum(c: Collection) -> Row:
     r = Row("F_s/τ_w against H_c/W_c (rigid cells, Fig 7)", "minimum near H_c/W_c ≈ 0.2")
     for folder, srows in c.studies:
         if not srows or "shape.aspect" not in srows[0] or "drag_force_dyn" not in srows[0]:
@@ -290,10 +321,13 @@ def build_rows(c: Collection) -> list[Row]:
             r.judge(all(0.1 <= m <= 0.35 for _, m in mins), "every minimum at H_c/W_c "
                     "0.1–0.35")
             break
-    rows.append(r)
-    # t_p at τ_w = 6
+    return r
+
+
+@row
+def _peeling_time(c: Collection) -> Row:
     r = Row("peeling time t_p at τ_w = 6 dyn/cm² (Table 1)", "3.8 s")
-    cand = [x for x in adh if x.is_table1() and abs(_tau(x) - 6) < 1e-9
+    cand = [x for x in c.of("adhesion") if x.is_table1() and abs(_tau(x) - 6) < 1e-9
             and x.summary.get("peeling_time_s")]
     if cand:
         v = cand[0].summary["peeling_time_s"]
@@ -305,15 +339,19 @@ def build_rows(c: Collection) -> list[Row]:
                        "faster as the edge weakens; t_p is then short against the cell's "
                        "viscous time μ_c R³/B = 5.6 s, so the cell barely deforms before t_p "
                        "(docs/model.md, closures)")
-    rows.append(r)
-    # δ/L_c and tilt
+    return r
+
+
+@row
+def _zone_and_tilt(c: Collection) -> list[Row]:
+    rows = []
     for what, paper, key, lo, hi in (
             ("peeling zone δ/L_c", "2–4 %", "peeling_zone_ratio_tp", 0.02, 0.04),
             ("mean bond tilt θ (geometric)", "45.5–65°", "bond_tilt_deg_tp", 45.5, 65.0),
             ("bond force angle θ_b = atan(F_v/F_s) (the paper's balance)", "45.5–65°",
              "bond_force_angle_deg_tp", 45.5, 65.0)):
         r = Row(f"{what} at t_p, τ_w = 3–9", paper)
-        cand = _unique([x for x in adh if x.is_table1() and 2.9 <= _tau(x) <= 9.1
+        cand = _unique([x for x in c.of("adhesion") if x.is_table1() and 2.9 <= _tau(x) <= 9.1
                         and x.summary.get(key) is not None], _tau)
         if cand:
             v = [x.summary[key] for x in cand]
@@ -325,26 +363,45 @@ def build_rows(c: Collection) -> list[Row]:
             else:
                 r.judge_range(v, lo, hi, "°")
         rows.append(r)
+    return rows
+
+
+@row
+def _shape_change(c: Collection) -> Row:
     r = Row("shape change β = (H_c/W_c)_tp/(H_c/W_c)_t0, τ_w = 6", "≈ 0.8 (Figs 4a, 11)")
-    cand = [x for x in adh if x.is_table1() and abs(_tau(x) - 6) < 1e-9
+    cand = [x for x in c.of("adhesion") if x.is_table1() and abs(_tau(x) - 6) < 1e-9
             and x.summary.get("shape_change_ratio") is not None]
     if cand:
         v = cand[0].summary["shape_change_ratio"]
         r.ours, r.source = f"{v:.3f}", cand[0].source()
         r.judge_range([v], 0.7, 0.9)
-    rows.append(r)
-    # trends over studies of adhesion runs
+    return r
+
+
+def _by_tau(c: Collection) -> list[Run]:
+    """One Table 1 adhesion run with a t_p per τ_w, sorted by τ_w (the trend rows)."""
+    return _unique([x for x in c.of("adhesion") if x.is_table1()
+                    and x.summary.get("peeling_time_s")], _tau)
+
+
+@row
+def _tp_against_tau(c: Collection) -> Row:
     r = Row("t_p against τ_w (3 → 6 → 9)", "falls")
-    cand = _unique([x for x in adh if x.is_table1() and x.summary.get("peeling_time_s")],
-                   _tau)
+    cand = _by_tau(c)
     taus = sorted({_tau(x) for x in cand})
     if len(taus) > 1:
         tp = [next(x for x in cand if _tau(x) == t).summary["peeling_time_s"] for t in taus]
         r.ours = ", ".join(f"{v:.3f} s (τ_w {t:g})" for t, v in zip(taus, tp))
         r.source = cand[0].source()
         r.judge(all(b < a for a, b in zip(tp, tp[1:])), "t_p falls at every step of τ_w")
-    rows.append(r)
+    return r
+
+
+@row
+def _contact_against_tau(c: Collection) -> Row:
     r = Row("contact length at t_p against τ_w", "grows")
+    cand = _by_tau(c)
+    taus = sorted({_tau(x) for x in cand})
     if len(taus) > 1:
         sel = [next(x for x in cand if _tau(x) == t) for t in taus]
         lb = [x.summary.get("contact_length_tp_um") for x in sel]
@@ -362,23 +419,33 @@ def build_rows(c: Collection) -> list[Row]:
                    "the bond length (wall repulsion reach 1.1 L_b) and bonds form under it"
                    if grows_b else "the membrane the flow presses onto the wall grows with "
                    "τ_w; the bonded contact does not (bonds cannot form under it)")
-    rows.append(r)
-    r = Row("t_p against K_ts (slip bonds)", "smaller K_ts shortens t_p")
-    sel = _unique([x for x in adh if x.is_table1("transition_stiffness")
+    return r
+
+
+def _tp_against(c: Collection, key: str) -> tuple[list[Run], list[tuple]]:
+    """The Table 1 runs at τ_w = 6 but for ``key``, one per value; their (value, t_p)."""
+    sel = _unique([x for x in c.of("adhesion") if x.is_table1(key)
                    and abs(_tau(x) - 6) < 1e-9 and x.summary.get("peeling_time_s")],
-                  lambda x: x.params.get("transition_stiffness"))
-    pairs = [(x.params.get("transition_stiffness"), x.summary["peeling_time_s"]) for x in sel]
+                  lambda x: x.params.get(key))
+    return sel, [(x.params.get(key), x.summary["peeling_time_s"]) for x in sel]
+
+
+@row
+def _tp_against_kts(c: Collection) -> Row:
+    r = Row("t_p against K_ts (slip bonds)", "smaller K_ts shortens t_p")
+    sel, pairs = _tp_against(c, "transition_stiffness")
     if len(pairs) > 1:
         r.ours = ", ".join(f"{v:.3f} s (K_ts {k:g})" for k, v in pairs)
         r.source = "; ".join(x.source() for x in sel)
         r.judge(all(b[1] > a[1] for a, b in zip(pairs, pairs[1:])),
                 "t_p grows with K_ts at every step")
-    rows.append(r)
+    return r
+
+
+@row
+def _tp_against_bending(c: Collection) -> Row:
     r = Row("t_p against the bending stiffness B", "deformable cells hold longer")
-    sel = _unique([x for x in adh if x.is_table1("bending_stiffness")
-                   and abs(_tau(x) - 6) < 1e-9 and x.summary.get("peeling_time_s")],
-                  lambda x: x.params.get("bending_stiffness"))
-    pairs = [(x.params.get("bending_stiffness"), x.summary["peeling_time_s"]) for x in sel]
+    sel, pairs = _tp_against(c, "bending_stiffness")
     if len(pairs) > 1:
         r.ours = ", ".join(f"{v:.3f} s (B {k:.3g})" for k, v in pairs)
         r.source = "; ".join(x.source() for x in sel)
@@ -387,7 +454,11 @@ def build_rows(c: Collection) -> list[Row]:
         r.judge(falls, "t_p falls as B grows, at every step", partly=softest)
         if not falls and softest:
             r.criterion += "; partly: the smallest B holds longest"
-    rows.append(r)
+    return r
+
+
+@row
+def _critical_ligands(c: Collection) -> Row:
     r = Row("critical ligand density", "N_l ≈ 1e9 cm⁻²: below it the cell does not hold")
     sel = [x for x in c.runs if x.kind == "adhesion" and x.is_table1("ligand_density")
            and abs(_tau(x) - 6) < 1e-9]
@@ -407,8 +478,7 @@ def build_rows(c: Collection) -> list[Row]:
         r.notes = ("t_p → 0 (the trailing edge lets go at once) as N_l falls to a few 1e9 "
                    "cm⁻²")
         r.source = sel[0].source()
-    rows.append(r)
-    return rows
+    return r
 
 
 def fig6(c: Collection, out: Path) -> Path | None:
