@@ -97,17 +97,20 @@ class ZoneLoad:
     stretch_cm: float   # the shared stretch ξ_δ (paper_shared), the trailing one otherwise
 
 
-def gathered_profile(bonds, xi: np.ndarray):
-    """(σ, x, ξ, N) of all bond dofs on every rank, one entry per material point, sorted.
+def gathered_profile(bonds, xi: np.ndarray, height: bool = False):
+    """(σ, x, ξ, N) of all bond dofs on every rank, one entry per material point, sorted;
+    with ``height`` also the membrane's height y: (σ, x, ξ, N, y).
 
     At a cell end the two DG1 values differ only where a bonded zone ends; the larger N,
     the bonded side's, is kept.
     """
     comm = bonds.shell.comm
     n = bonds.N.function_space.dofmap.index_map.size_local
-    x = bonds.positions()[:, 0]
-    parts = comm.allgather((bonds.sigma[:n], x[:n], xi[:n], bonds.N.x.array[:n]))
-    cols = [np.concatenate([p[k] for p in parts]) for k in range(4)]
+    pos = bonds.positions()
+    cols = (bonds.sigma[:n], pos[:n, 0], xi[:n], bonds.N.x.array[:n]) \
+        + ((pos[:n, 1],) if height else ())
+    parts = comm.allgather(cols)
+    cols = [np.concatenate([p[k] for p in parts]) for k in range(len(cols))]
     key = np.round(cols[0], 12)
     order = np.lexsort((-cols[3], key))
     ks = key[order]

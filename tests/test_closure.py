@@ -10,7 +10,8 @@ import pytest
 from dolfinx_leuko.bonds import BondState, KineticsData
 from dolfinx_leuko.closure import FluidResultant, KineticLoad, ModelOptions
 from dolfinx_leuko.params import make_parameters
-from dolfinx_leuko.physics.peeling_zone import centroid_x, contact_run, peeling_zone
+from dolfinx_leuko.physics.peeling_zone import (centroid_x, contact_run, peeling_zone,
+                                                 zone_rules)
 from dolfinx_leuko.scenes.equilibrium import solve_equilibrium
 
 
@@ -33,6 +34,38 @@ def test_peeling_zone_is_mesh_independent():
         # the alternative rule: δ a fixed fraction of the contact length (here 4 × 0.1)
         zf = peeling_zone(s, x, xi, N, np.ones_like(s, dtype=bool), fraction=0.1)
         assert zf.length == pytest.approx(0.4, abs=1e-13)
+
+
+def test_zone_rules_on_a_profile_with_known_ends():
+    """Each reading of δ (zone_rules) on a profile whose every end is known in closed form:
+    ξ = 0.3 − σ, the gap y − L_b = (σ − 0.5)² − 0.04 (zero at σ = 0.3, tangent at 0.5),
+    N_b rising linearly to N_b0 over the first half unit (a decayed front), x = 2σ + 0.1."""
+    Lb, N0 = 0.05, 2.0
+    s = np.unique(np.r_[np.linspace(-1.0, 1.0, 4001), -0.5])
+    x, xi = 2.0 * s + 0.1, 0.3 - s
+    y = Lb + (s - 0.5) ** 2 - 0.04
+    N = N0 * np.minimum((s + 1.0) / 0.5, 1.0)
+    bonded = np.ones_like(s, dtype=bool)
+    r = zone_rules(s, x, y, xi, N, bonded, Lb, N0)
+    assert r["stretch_zero"] == pytest.approx(peeling_zone(s, x, xi, N, bonded).length, abs=1e-13)
+    assert r["stretch_zero"] == pytest.approx(2.6, abs=1e-12)
+    assert r["gap_zero"] == pytest.approx(2.6, abs=1e-9)          # y = L_b at σ = 0.3
+    assert r["tangent"] == pytest.approx(3.0, abs=1e-3)           # dy/dx = 0 at σ = 0.5
+    assert r["stretch_tenth"] == pytest.approx(2.0 * 1.17, abs=1e-12)
+    # ∫ N/N0 dx over σ in [−1, 0.3]: 2 (0.25 + 0.8); intact bonds: the extent itself
+    assert r["bond_weighted"] == pytest.approx(2.1, abs=1e-12)
+    intact = zone_rules(s, x, y, xi, np.full_like(s, N0), bonded, Lb, N0)
+    assert intact["bond_weighted"] == pytest.approx(intact["stretch_zero"], abs=1e-12)
+    # arc length of (2σ, y(σ)) over the zone, against a fine quadrature
+    u = np.linspace(-1.0, 0.3, 200001)
+    arc = np.trapezoid(np.hypot(2.0, 2.0 * (u - 0.5)), u)
+    assert r["stretch_zero_arc"] == pytest.approx(arc, rel=1e-6)
+    # the central 90 % of the tension N ξ (intact bonds): C(σ) = 0.3(σ+1) − (σ² − 1)/2
+    total = 0.845
+    ends = [np.roots([-0.5, 0.3, 0.8 - q * total]) for q in (0.05, 0.95)]
+    lo, hi = (float(min(rt[(rt >= -1) & (rt <= 0.3)])) for rt in ends)
+    assert intact["load_span"] == pytest.approx(2.0 * (hi - lo), abs=1e-6)
+    assert zone_rules(s, x, y, xi, N, np.zeros_like(bonded), Lb, N0) == {}
 
 
 def test_peeling_zone_edge_cases():

@@ -154,3 +154,62 @@ def contact_run(s: np.ndarray, bonded: np.ndarray) -> np.ndarray:
         hi += 1
     out[lo:hi + 1] = True
     return out
+
+
+def _first_fall(s: np.ndarray, f: np.ndarray, k0: int, k1: int) -> float:
+    """σ of the first fall of f through 0 inward from k0 (linear between points; σ_k1 if
+    none, σ_k0 if f ≤ 0 there)."""
+    if f[k0] <= 0:
+        return float(s[k0])
+    for k in range(k0 + 1, k1 + 1):
+        if f[k] <= 0:
+            return float(s[k - 1] + f[k - 1] / (f[k - 1] - f[k]) * (s[k] - s[k - 1]))
+    return float(s[k1])
+
+
+def zone_rules(s: np.ndarray, x: np.ndarray, y: np.ndarray, xi: np.ndarray, N: np.ndarray,
+               bonded: np.ndarray, bond_length: float, rest_density: float) -> dict:
+    """δ of one profile by the readings of the paper's words a run can be measured with.
+
+    A sensitivity study of δ's rule: each entry is a length along the wall (x's units) from
+    the trailing end σ_c of the bonded contact, except where said. ``y`` the membrane's
+    height, ``rest_density`` N_b0 (N's units), ``bond_length`` L_b (y's units).
+
+    - ``stretch_zero``: to the first zero of ξ (the rule of :func:`peeling_zone`);
+    - ``stretch_zero_arc``: the same end, measured along the membrane;
+    - ``gap_zero``: to where the gap Y = y − L_b first vanishes (Fig 8a's "peeling gap");
+    - ``tangent``: to where the membrane first turns tangential to the wall (dy/dx = 0);
+    - ``stretch_tenth``: to where ξ falls below a tenth of the trailing bond's;
+    - ``bond_weighted``: ∫_δ N_b/N_b0 dx over the first rule's δ: the wall its bonds would
+      fill at the rest density ("A_c N_b" of the Discussion's f_x = A_c N_b f_b sin(θ + φ));
+    - ``load_span``: the span of the first rule's δ carrying the central 90 % of the bonds'
+      tension ∫ N_b max(ξ, 0) dσ.
+    """
+    idx = np.flatnonzero(bonded)
+    if not len(idx):
+        return {}
+    k0, k1 = int(idx[0]), int(idx[-1])
+    x0 = float(x[k0])
+
+    def along(end: float) -> float:
+        return float(np.interp(end, s, x)) - x0
+
+    end = _first_fall(s, xi, k0, k1)
+    grid = np.concatenate([s[(s >= s[k0]) & (s < end)], [end]])
+    gx, gy, gN = (np.interp(grid, s, f) for f in (x, y, N))
+    gt = np.interp(grid, s, N * np.maximum(xi, 0.0))
+    slope = np.gradient(y, x) if k1 > k0 else np.zeros_like(y)
+    cum = np.r_[0.0, np.cumsum(0.5 * (gt[1:] + gt[:-1]) * np.diff(grid))]
+    if cum[-1] > 0:
+        span = float(np.interp(0.95 * cum[-1], cum, gx) - np.interp(0.05 * cum[-1], cum, gx))
+    else:
+        span = 0.0
+    return {
+        "stretch_zero": along(end),
+        "stretch_zero_arc": float(np.sum(np.hypot(np.diff(gx), np.diff(gy)))),
+        "gap_zero": along(_first_fall(s, y - bond_length, k0, k1)),
+        "tangent": along(_first_fall(s, -slope, k0, k1)),
+        "stretch_tenth": along(_first_fall(s, xi - 0.1 * xi[k0], k0, k1)),
+        "bond_weighted": float(np.sum(0.5 * (gN[1:] + gN[:-1]) * np.diff(gx))) / rest_density,
+        "load_span": span,
+    }
