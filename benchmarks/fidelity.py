@@ -3,6 +3,7 @@
     ./leuko bench fidelity [--taus 3,6,9] [--cases local,paper_shared,...] [--jobs 2]
                            [--limit 12] [--max_change 0.05] [--out DIR] [--set key=value ...]
     ./leuko bench fidelity --sensitivity [--jobs 2] [--out DIR]
+    ./leuko bench fidelity --zone-rules [--out DIR] [--set key=value ...]
 
 Each case is the default scene (Table 1) with the ``[model]`` options of the case
 (:mod:`dolfinx_leuko.closure`), run at each wall shear stress to t_p (or to ``--limit``
@@ -10,10 +11,14 @@ seconds when t_p is not reached), as its own process, ``--jobs`` at a time. The 
 t_p, β = (H_c/W_c)_tp/(H_c/W_c)_t0, the balance angle θ_b = atan(F_v/F_s) of the δ-zone
 bond force and the geometric tilt, δ/L_c, L_c and F_s at t0 and t_p, beside the paper's values.
 ``--sensitivity``: at τ_w = 6, under ``scenes/paper.toml``, t_p against what the paper leaves
-unstated (the δ-zone load factor, δ's rule, L_c0, N_l over Table 1's 2-5e10 cm⁻²), and the
+unstated (the δ-zone load factor, δ's rule, L_c0, N_l over Table 1's 2-5e10 cm⁻², the wall
+repulsion's reach; the contact mesh as a check), and the
 trends of Figs 10 (μ_c, B) and 11a (N_l from 1e9 to 1e11 cm⁻²) under both closures.
+``--zone-rules``: one run of ``scenes/paper.toml``, δ measured on each of its states by every
+rule of :func:`dolfinx_leuko.physics.peeling_zone.zone_rules`, at t0 and t_p.
 Writes ``DIR/fidelity.json`` and ``DIR/fidelity.md`` (``sensitivity.*`` with
-``--sensitivity``); each run keeps its folder under ``DIR/runs/``.
+``--sensitivity``, ``zone_rules.*`` with ``--zone-rules``); each run keeps its folder under
+``DIR/runs/`` (``DIR/run/`` with ``--zone-rules``).
 """
 
 from __future__ import annotations
@@ -26,6 +31,8 @@ import sys
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT = ROOT / "dolfinx_leuko" / "scenes" / "default.toml"
@@ -47,6 +54,10 @@ CASES = {
 SENSITIVITY = {
     "paper": [("model.load_factor", (0.8, 1.25)),
               ("parameters.initial_contact_length", ("3 um",)),
+              # the wall's non-penetration reach (this code's, not the paper's) and the
+              # contact mesh: what δ/L_c at t_p depends on, and what it does not
+              ("parameters.repulsion_reach", ("45 nm", "50 nm", "70 nm")),
+              ("mesh.edge", ("10 nm",)),
               ("parameters.ligand_density", (1e9, 1e10, 1e11)),
               ("parameters.cytoplasm_viscosity", (30.0, 300.0)),
               ("parameters.bending_stiffness", (0.5e-9, 3e-9))],
@@ -137,6 +148,51 @@ def sensitivity_table(rows: list[dict]) -> list[str]:
     return lines
 
 
+def zone_rules_run(scene: Path, sets: list[str], out: Path) -> list[dict]:
+    """One run in this process, δ by every rule of :func:`zone_rules` on each of its states;
+    rows for t0 and t_p (the state nearest t_p, as in ``summary.json``), δ/L_c and δ (µm)."""
+    import dolfinx_leuko.scenes.adhesion as adhesion
+    from dolfinx_leuko.cli import main as leuko
+    from dolfinx_leuko.closure import gathered_profile
+    from dolfinx_leuko.physics.peeling_zone import contact_run, zone_rules
+
+    states, diagnostics = [], adhesion.diagnostics
+
+    def measured(sim, extra):
+        b = sim.bonds
+        s, x, xi, N, y = gathered_profile(b, b.stretch()[0], height=True)
+        bonded = contact_run(s, N > b.N_c)
+        if bonded.any():
+            lc = float(np.ptp(x[bonded]))
+            rules = zone_rules(s, x, y, xi, N, bonded, b.L_b, sim.data.initial * sim.R**2)
+            um = sim.R * 1e4
+            states.append((sim.t, lc * um, {k: v * um for k, v in rules.items()}))
+        return diagnostics(sim, extra)
+
+    adhesion.diagnostics = measured
+    try:
+        leuko(["run", str(scene), "--out", str(out), *sum((["--set", v] for v in sets), [])])
+    finally:
+        adhesion.diagnostics = diagnostics
+    tp = json.loads((out / "summary.json").read_text()).get("peeling_time_s")
+    picks = [("t0", states[0])]
+    if tp is not None:
+        picks.append(("t_p", min(states, key=lambda st: abs(st[0] - tp))))
+    return [{"state": lab, "t_s": t, "contact_length_um": lc, "delta_um": r}
+            for lab, (t, lc, r) in picks]
+
+
+def zone_rules_table(rows: list[dict]) -> list[str]:
+    labels = " | ".join(f"{r['state']} (t = {r['t_s']:.3f} s)" for r in rows)
+    lines = [f"| rule | δ/L_c (%): {labels} | δ (µm) |", "|---|---|---|"]
+    for rule in rows[0]["delta_um"]:
+        ratio = " / ".join(f"{100 * r['delta_um'][rule] / r['contact_length_um']:.2f}"
+                           for r in rows)
+        lines.append(f"| {rule} | {ratio} | "
+                     + " / ".join(f"{r['delta_um'][rule]:.3f}" for r in rows) + " |")
+    return lines
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--taus", default="3,6,9")
@@ -149,10 +205,21 @@ def main() -> None:
     ap.add_argument("--closures", default="paper,local", help="with --sensitivity")
     ap.add_argument("--skip", default="", help="with --sensitivity: ';'-separated key=value "
                     "pairs not to run (e.g. measured already)")
+    ap.add_argument("--zone-rules", action="store_true",
+                    help="one run of scenes/paper.toml (with --set): δ by each rule of "
+                    "physics.peeling_zone.zone_rules at t0 and t_p, from the same states")
     ap.add_argument("--out", default="results/bench-fidelity")
     ap.add_argument("--set", action="append", default=[])
     args = ap.parse_args()
     out = Path(args.out)
+    if args.zone_rules:
+        rows = zone_rules_run(PAPER, args.set, out / "run")
+        lines = zone_rules_table(rows) + ["", f"scenes/paper.toml {' '.join(args.set)}"]
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "zone_rules.json").write_text(json.dumps(rows, indent=2))
+        (out / "zone_rules.md").write_text("\n".join(lines) + "\n")
+        print("\n".join(lines))
+        return
     common = [f"time.limit={args.limit}", 'time.after_peeling="0.05 s"',
               f"time.max_change={args.max_change}", 'time.fields_every="100 s"', *args.set]
     jobs = []
