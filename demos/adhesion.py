@@ -3,6 +3,9 @@ in time to t_p (N_b at the trailing edge reaches N_bc) and beyond.
 
     ./leuko python demos/adhesion.py [--fast] [--out DIR]     (or ./leuko run)
     ./leuko mpirun -n 2 python3 demos/adhesion.py --fast
+
+Its pieces built by hand: demos/demo_shell_under_load.py (the shell), demos/demo_bonds_peeling.py
+(bonds and their kinetics), demos/demo_cytoplasm_operator.py (the cytoplasm).
 """
 
 import argparse

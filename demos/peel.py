@@ -1,6 +1,9 @@
 """Peeling of the adhered ring without flow (the `peel` scene): N_b(S, t), P_c(t), V_p.
 
     ./leuko python demos/peel.py [--fast] [--out DIR]      (or ./leuko run scenes/peel.toml)
+    ./leuko mpirun -n 2 python3 demos/peel.py --fast
+
+The bond model by hand, step by step: demos/demo_bonds_peeling.py.
 """
 
 import argparse
@@ -12,11 +15,13 @@ from dolfinx_leuko.scene import load_scene
 from dolfinx_leuko.scenes import peel
 
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-ap.add_argument("--fast", action="store_true", help="coarse zone elements, 4.5 s")
+ap.add_argument("--fast", action="store_true",
+                help="coarse zone elements and steps, to 0.15 s: past t_p, not to the "
+                     "detachment")
 ap.add_argument("--out", default="results/demo-peel")
 args = ap.parse_args()
 scene_file = Path(__file__).resolve().parent.parent / "scenes" / "peel.toml"
-sets = ['mesh.edge="40 nm"', "time.end=4.5", "time.max_change=0.04"] if args.fast else []
+sets = ['mesh.edge="40 nm"', "time.end=0.15", "time.max_change=0.1"] if args.fast else []
 summary = peel.run(load_scene(scene_file, sets), Path(args.out), MPI.COMM_WORLD)
 if MPI.COMM_WORLD.rank == 0:
     tp = summary["first_rupture_time_s"]
