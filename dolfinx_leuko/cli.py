@@ -226,8 +226,9 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--dry-run", action="store_true",
                        help="list the scenes, run none; writes no file")
 
+    # no -h of its own: `bench NAME --help` reaches the benchmark's options
     bench = sub.add_parser("bench", parents=[talk], help="run a benchmark ('list' shows them)",
-                           allow_abbrev=False)
+                           allow_abbrev=False, add_help=False)
     bench.add_argument("name")
     bench.add_argument("--np", type=_ranks, metavar="N", help=np_help)
     bench.add_argument("--out")
