@@ -287,7 +287,9 @@ def test_the_folders_bound_for_given_paths(tmp_path, outside):
     here = Path.cwd()
     r = binds(root, here, "/root")
     assert r.returncode == 0, r.stderr
-    assert r.stdout.splitlines() == sorted({"/" + here.parts[1], "/root"})
+    # the top folder of the working folder, unless that is /tmp (always bound)
+    top = {"/" + here.parts[1]} - {"/tmp"}
+    assert r.stdout.splitlines() == sorted(top | {"/root"})
     # a folder of the environment's own is not covered; a new one inside it is
     r = binds(root, "/etc/os-release")
     assert r.returncode == 2 and r.stdout == ""
