@@ -488,67 +488,71 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
                                               "parameters": p.values,
                                               "provenance": provenance()}, comm)
         raise SceneError(msg[:2000]) from None
-    writer = out_io.Writer(out_dir, sim, comm, fields_every=r["fields_every"], name=scene.name)
-    if resume is not None:
-        sim.start_flow()  # the flow after an onset; its state is then overwritten
-        sim.restore(st, functions)
-        writer.resume(st)
-        if rank0:
-            logger.info(f"resumed from {resume} at t = {sim.t:.6g} s (step {sim.step})")
-    else:
-        if model.start == "circle":
-            # t0 = 0+: the flow acts on the bonded circle; the bonds balance it only once the
-            # cell has moved (rigidly: the cytoplasm resists deformation, not rigid motion),
-            # so the t0 state is the end of the first step (a few ms)
-            sim.start_flow()
-            writer.record(diagnostics(sim, sim.advance(ramp=True)), sim)
+    try:  # the PETSc objects are freed however the run ends
+        writer = out_io.Writer(out_dir, sim, comm, fields_every=r["fields_every"], name=scene.name)
+        if resume is not None:
+            sim.start_flow()  # the flow after an onset; its state is then overwritten
+            sim.restore(st, functions)
+            writer.resume(st)
+            if rank0:
+                logger.info(f"resumed from {resume} at t = {sim.t:.6g} s (step {sim.step})")
         else:
-            writer.record(diagnostics(sim, {}), sim)
-        sim.start_flow()
-    stopped = ""
-    # under mpirun stdout is a pseudo-terminal even when redirected: lines, not a bar
-    tty = sys.stdout.isatty() and "OMPI_COMM_WORLD_SIZE" not in os.environ
-    progress = RunProgress(comm, tty, r["after_peeling"], r["limit"])
-    try:
-        with stop_on_signal() as stop:
-            stopped = _time_loop(sim, tab, r, writer, progress, stop)
-    except SolverError as err:
-        stopped = f"{err}"
+            if model.start == "circle":
+                # t0 = 0+: the flow acts on the bonded circle; the bonds balance it only once the
+                # cell has moved (rigidly: the cytoplasm resists deformation, not rigid motion),
+                # so the t0 state is the end of the first step (a few ms)
+                sim.start_flow()
+                writer.record(diagnostics(sim, sim.advance(ramp=True)), sim)
+            else:
+                writer.record(diagnostics(sim, {}), sim)
+            sim.start_flow()
+        stopped = ""
+        # under mpirun stdout is a pseudo-terminal even when redirected: lines, not a bar
+        tty = sys.stdout.isatty() and "OMPI_COMM_WORLD_SIZE" not in os.environ
+        progress = RunProgress(comm, tty, r["after_peeling"], r["limit"])
+        try:
+            with stop_on_signal() as stop:
+                stopped = _time_loop(sim, tab, r, writer, progress, stop)
+        except SolverError as err:
+            stopped = f"{err}"
+            if rank0:
+                logger.warning(f"the run stopped: {err}")
+        finally:
+            progress.close()
+        writer.checkpoint(sim)
+        writer.fields(sim, "end", force=True)
+        summary = writer.summary(sim, stopped, time.perf_counter() - wall0, p)
+        summary.update(scene=scene.name, kind="adhesion", onset_from_dyn_cm2=r["onset_from"],
+                       interrupted=sim.interrupted,
+                       model=model.model_dump(),
+                       parameters=p.values,
+                       provenance=provenance(), timing_s=sim.timing)
+        write_json(out_dir / "summary.json", summary, comm)
+        write_resolved(out_dir, scene, {"adhesion": tab.model_dump(), "model": model.model_dump()},
+                       comm)
         if rank0:
-            logger.warning(f"the run stopped: {err}")
+            writer.plots()
+            tp = summary["peeling_time_s"]
+            logger.info(f"t_p = {tp if tp is None else round(tp, 4)} s, L_c(t0) = "
+                        f"{summary['contact_length_t0_um']:.3f} um, L_c(t_p) = "
+                        f"{summary['contact_length_tp_um']} um, {summary['steps']} steps, "
+                        f"{summary['wall_time_s']:.1f} s -> {out_dir}")
+        if sim.interrupted and rank0:
+            again = f" --np {comm.size}" if comm.size > 1 else ""
+            logger.warning(f"{stopped}: the checkpoint is in {out_dir}; go on with "
+                           f"./leuko run --resume {out_dir}{again} (any number of ranks)")
+        return summary
     finally:
-        progress.close()
-    writer.checkpoint(sim)
-    writer.fields(sim, "end", force=True)
-    summary = writer.summary(sim, stopped, time.perf_counter() - wall0, p)
-    summary.update(scene=scene.name, kind="adhesion", onset_from_dyn_cm2=r["onset_from"],
-                   interrupted=sim.interrupted,
-                   model=model.model_dump(),
-                   parameters=p.values,
-                   provenance=provenance(), timing_s=sim.timing)
-    write_json(out_dir / "summary.json", summary, comm)
-    write_resolved(out_dir, scene, {"adhesion": tab.model_dump(), "model": model.model_dump()},
-                   comm)
-    if rank0:
-        writer.plots()
-        tp = summary["peeling_time_s"]
-        logger.info(f"t_p = {tp if tp is None else round(tp, 4)} s, L_c(t0) = "
-                    f"{summary['contact_length_t0_um']:.3f} um, L_c(t_p) = "
-                    f"{summary['contact_length_tp_um']} um, {summary['steps']} steps, "
-                    f"{summary['wall_time_s']:.1f} s -> {out_dir}")
-    if sim.interrupted and rank0:
-        again = f" --np {comm.size}" if comm.size > 1 else ""
-        logger.warning(f"{stopped}: the checkpoint is in {out_dir}; go on with "
-                       f"./leuko run --resume {out_dir}{again} (any number of ranks)")
-    sim.coupling.destroy()
-    sim.shell.destroy()
-    sim.flow.flow.destroy()
-    return summary
+        sim.coupling.destroy()
+        sim.shell.destroy()
+        sim.flow.flow.destroy()
 
 
 def _time_loop(sim: Adhesion, tab: AdhesionTables, r: dict, writer, progress, stop) -> str:
-    """Steps to the end (t_p + after_peeling, time.end), detachment, a signal or max_steps;
-    returns why the run stopped early ("" when it did not)."""
+    """Step to the end (t_p + after_peeling, time.end), detachment, a signal or max_steps.
+
+    Returns why the run stopped early ("" when it did not).
+    """
     while sim.step < tab.max_steps:
         if sim.t_p is not None and r["end"] is None and not sim.end_from_tp:
             sim.end = min(sim.t_p + r["after_peeling"], r["limit"] or math.inf)
