@@ -14,6 +14,8 @@ import contextlib
 import signal
 import threading
 
+from mpi4py import MPI
+
 
 class Stop:
     """The signal received, if any."""
@@ -28,16 +30,10 @@ class Stop:
 
     def requested(self, comm) -> bool:
         """Whether any rank received a signal (collective); the signal is then known on all."""
-        got = comm.allreduce(self.signum or 0, op=_max())
+        got = comm.allreduce(self.signum or 0, op=MPI.MAX)
         if got and self.signum is None:
             self.signum = got
         return bool(got)
-
-
-def _max():
-    from mpi4py import MPI
-
-    return MPI.MAX
 
 
 @contextlib.contextmanager

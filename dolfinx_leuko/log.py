@@ -1,9 +1,10 @@
 """Messages through Python's :mod:`logging`: the ``dolfinx_leuko`` logger.
 
 The library only logs (on the first rank of the communicator a scene runs on); the command
-line (:func:`configure`) prints the messages as ``leuko: ...`` lines on stdout: warnings and errors with ``-q``, the run's progress by default,
-solver details (step cuts, Newton histories) with ``-v``. A script that wants the same
-lines calls :func:`configure` or ``logging.basicConfig(level="INFO")``.
+line (:func:`configure`) prints the messages as ``leuko: ...`` lines on stdout: warnings and
+errors with ``-q``, the run's progress by default, solver details (step cuts, Newton
+failures) with ``-v``. A script that wants the same lines calls :func:`configure` or
+``logging.basicConfig(level="INFO")``.
 """
 
 from __future__ import annotations
@@ -27,11 +28,6 @@ def configure(verbosity: int = 0) -> None:
     logger.addHandler(handler)
     logger.setLevel(level)
     logger.propagate = False
-
-
-def verbose() -> bool:
-    """Whether solver details are asked for (``-v``)."""
-    return logger.isEnabledFor(logging.DEBUG)
 
 
 def progress_wanted() -> bool:
