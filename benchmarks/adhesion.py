@@ -16,8 +16,8 @@ from pathlib import Path
 
 from mpi4py import MPI
 
+from dolfinx_leuko.runners import adhesion
 from dolfinx_leuko.scene import merge_tables
-from dolfinx_leuko.scenes import adhesion
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _common as bench  # noqa: E402

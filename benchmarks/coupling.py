@@ -27,7 +27,7 @@ from mpi4py import MPI
 
 import numpy as np
 
-from dolfinx_leuko.scenes import adhesion as A
+from dolfinx_leuko.runners import adhesion as A
 from dolfinx_leuko.solvers import SolverError
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))

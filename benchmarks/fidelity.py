@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-DEFAULT = ROOT / "dolfinx_leuko" / "scenes" / "default.toml"
+DEFAULT = ROOT / "dolfinx_leuko" / "runners" / "default.toml"
 PAPER = ROOT / "scenes" / "paper.toml"
 
 # name: (scene, [model] overrides); the paper's scene is the closest combination
@@ -151,7 +151,7 @@ def sensitivity_table(rows: list[dict]) -> list[str]:
 def zone_rules_run(scene: Path, sets: list[str], out: Path) -> list[dict]:
     """One run in this process, δ by every rule of :func:`zone_rules` on each of its states;
     rows for t0 and t_p (the state nearest t_p, as in ``summary.json``), δ/L_c and δ (µm)."""
-    import dolfinx_leuko.scenes.adhesion as adhesion
+    import dolfinx_leuko.runners.adhesion as adhesion
     from dolfinx_leuko.cli import main as leuko
     from dolfinx_leuko.closure import gathered_profile
     from dolfinx_leuko.physics.peeling_zone import contact_run, zone_rules

@@ -43,7 +43,7 @@ def main() -> None:
     comm = MPI.COMM_WORLD
     out = Path(args.out)
     names = args.params.split(",")
-    from dolfinx_leuko.scenes import adhesion
+    from dolfinx_leuko.runners import adhesion
 
     # the scene of the data and of every fit evaluation: COARSE, then the --set items
     sets = COARSE + list(args.set)

@@ -22,8 +22,8 @@ from pathlib import Path
 
 from mpi4py import MPI
 
+from dolfinx_leuko.runners import peel
 from dolfinx_leuko.scene import SceneError, load_scene
-from dolfinx_leuko.scenes import peel
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _common as bench  # noqa: E402

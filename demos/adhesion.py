@@ -13,8 +13,8 @@ from pathlib import Path
 
 from mpi4py import MPI
 
+from dolfinx_leuko.runners import adhesion
 from dolfinx_leuko.scene import load_scene
-from dolfinx_leuko.scenes import adhesion
 
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 ap.add_argument("--fast", action="store_true",

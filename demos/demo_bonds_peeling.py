@@ -34,7 +34,7 @@
 #
 # whose normal and tangential parts are the paper's σ_b = N_b f sin(θ + φ) and
 # τ_b = −N_b f cos(θ + φ) (eqs 12–13, f = K_s ξ the force per bond, θ the tilt of the bond).
-# It is written in UFL of x (`dolfinx_leuko.physics.bonds.spring_traction`), so the
+# It is written in UFL of x (`dolfinx_leuko.physics.springs.spring_traction`), so the
 # springs enter the shell's Newton Jacobian exactly.
 #
 # ## Bond kinetics (eqs 7–10)
@@ -76,9 +76,9 @@ from mpi4py import MPI
 
 import numpy as np
 
-from dolfinx_leuko.bonds import BondState, KineticsData
 from dolfinx_leuko.params import make_parameters
 from dolfinx_leuko.problems.adhered_ring import AdhesionSetup, solve_adhered_ring
+from dolfinx_leuko.problems.bond_state import BondState, KineticsData
 from dolfinx_leuko.problems.shell import ShellMaterial
 from dolfinx_leuko.solvers import SolverError
 

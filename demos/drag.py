@@ -16,8 +16,8 @@ from mpi4py import MPI
 
 import numpy as np
 
+from dolfinx_leuko.runners import drag
 from dolfinx_leuko.scene import load_scene
-from dolfinx_leuko.scenes import drag
 
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 ap.add_argument("--fast", action="store_true", help="coarse mesh, fewer cases")

@@ -11,8 +11,8 @@ from pathlib import Path
 
 from mpi4py import MPI
 
+from dolfinx_leuko.runners import peel
 from dolfinx_leuko.scene import load_scene
-from dolfinx_leuko.scenes import peel
 
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 ap.add_argument("--fast", action="store_true",

@@ -114,7 +114,7 @@ def derived_numbers(scene) -> dict:
 
 def cmd_run(args) -> int:
     """Run one scene (or print what it would do with ``--dry-run``, writing nothing)."""
-    from dolfinx_leuko import scenes
+    from dolfinx_leuko import runners
 
     comm = _comm()
     scene_path = args.scene
@@ -130,17 +130,17 @@ def cmd_run(args) -> int:
         # printed only: a dry run writes no file, so a finished run in ``out`` stays as it is
         report = {
             "scene": scene.model_dump(),
-            "resolved": scenes.validate(scene),
+            "resolved": runners.validate(scene),
             "parameters": scene.physical().values,
             "derived": derived_numbers(scene),
-            "runner": scenes.describe(scene.kind),
+            "runner": runners.describe(scene.kind),
             "output_folder": str(out),
             "dry_run": True,
         }
         if comm.rank == 0:
             print(json.dumps(report, indent=2, default=str))
         return 0
-    summary = scenes.run(scene, out, comm, resume=args.resume)
+    summary = runners.run(scene, out, comm, resume=args.resume)
     # stopped by a signal (its checkpoint written): the shell's 128 + signal number
     return {"SIGINT": 130, "SIGTERM": 143}.get(summary.get("interrupted") or "", 0)
 

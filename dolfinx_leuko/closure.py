@@ -41,8 +41,13 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from dolfinx_leuko.physics.peeling_zone import (PeelingZone, _integral, balance_load,
-                                                 contact_run, peeling_zone)
+from dolfinx_leuko.physics.peeling_zone import (
+    PeelingZone,
+    _integral,
+    balance_load,
+    contact_run,
+    peeling_zone,
+)
 
 KINETIC_LOADS = ("local", "paper_shared", "paper_profile")
 STARTS = ("equilibrium", "circle")

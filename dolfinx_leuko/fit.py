@@ -117,8 +117,8 @@ def least_squares_fit(residuals: Callable[[np.ndarray], np.ndarray], names: list
 def adhesion_model(base: dict, names: list[str], data: Data, out: Path, comm,
                    overrides: list[str] | None = None) -> Callable[[np.ndarray], np.ndarray]:
     """Residuals of adhesion runs against ``data`` as a function of the parameters."""
+    from dolfinx_leuko.runners import adhesion
     from dolfinx_leuko.scene import apply_overrides, load_scene_data
-    from dolfinx_leuko.scenes import adhesion
 
     count = {"n": 0}
 

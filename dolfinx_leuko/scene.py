@@ -2,7 +2,7 @@
 
 A scene is read, overridden with ``--set dotted.key=value``, validated (pydantic for the
 structure, :mod:`dolfinx_leuko.params` for the physical parameters) and handed to the scene
-kind that runs it (:mod:`dolfinx_leuko.scenes`).
+kind that runs it (:mod:`dolfinx_leuko.runners`).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from dolfinx_leuko.params import ParameterError, Parameters, make_parameters, to_cgs
 
 KINDS = ("drag", "equilibrium", "adhesion", "peel")
-DEFAULT_SCENE = Path(__file__).parent / "scenes" / "default.toml"
+DEFAULT_SCENE = Path(__file__).parent / "runners" / "default.toml"
 
 
 class SceneError(ValueError):
@@ -82,7 +82,7 @@ def to_toml(data: dict[str, Any]) -> str:
 # What load_scene_data learnt about each scene source (the file, or a name such as "fit"):
 # its kind, which table holds which key, and which dotted keys came from ``--set`` (with the
 # text the user typed). describe_error reads it, so that the errors of the kinds' tables
-# (validated later, in dolfinx_leuko/scenes/) name the table and where the value came from.
+# (validated later, in dolfinx_leuko/runners/) name the table and where the value came from.
 _ORIGINS: dict[str, dict[str, Any]] = {}
 
 

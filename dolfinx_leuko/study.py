@@ -120,7 +120,7 @@ def run_study(path: Path, out: Path, overrides: list[str] | None = None,
               dry_run: bool = False, comm: MPI.Comm = MPI.COMM_WORLD,
               tiny: bool = False) -> list[dict]:
     """Run every scene of a study on sub-communicators; write ``study.csv`` and plots."""
-    from dolfinx_leuko import scenes as kinds
+    from dolfinx_leuko import runners as kinds
 
     study, items = expand(path, overrides, tiny=tiny)
     # validate every scene before running any

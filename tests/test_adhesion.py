@@ -11,7 +11,7 @@ from mpi4py import MPI
 import numpy as np
 import pytest
 
-from dolfinx_leuko.interior_coupling import RingInterpolation
+from dolfinx_leuko.coupling.interior import RingInterpolation
 from dolfinx_leuko.problems.interior_operator import InteriorOperator
 from dolfinx_leuko.scene import Scene
 
@@ -106,7 +106,7 @@ def test_ring_interpolation_is_p2():
 
 
 def _simulation(comm, steps, **time_table):
-    from dolfinx_leuko.scenes import adhesion as A
+    from dolfinx_leuko.runners import adhesion as A
 
     sc = Scene(kind="adhesion", name="t", parameters={"wall_shear_stress": 6.0},
                shape={"contact_length": "1.5 um"}, mesh={"edge": "40 nm", "margin": "0.3 um"},
@@ -177,7 +177,7 @@ def test_resume_gives_the_same_run(tmp_path):
 
 
 def _peeling_time(tau_w, K_ts=3.96):
-    from dolfinx_leuko.scenes import adhesion as A
+    from dolfinx_leuko.runners import adhesion as A
 
     sc = Scene(kind="adhesion", name="t",
                parameters={"wall_shear_stress": tau_w, "transition_stiffness": K_ts},
@@ -207,7 +207,7 @@ def test_peeling_time_trends():
 
 def _onset(mu_c, t_end):
     """A flow onset (τ_w 1 → 6 at t0): the shape ratio H_c/W_c(t) up to ``t_end``."""
-    from dolfinx_leuko.scenes import adhesion as A
+    from dolfinx_leuko.runners import adhesion as A
 
     sc = Scene(kind="adhesion", name="t",
                parameters={"wall_shear_stress": 6.0, "cytoplasm_viscosity": mu_c},

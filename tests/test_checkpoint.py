@@ -18,8 +18,8 @@ SCENE = ('kind = "adhesion"\nname = "ck"\n[shape]\ncontact_length = "1.5 um"\n'
 @pytest.mark.parallel
 @pytest.mark.skipif(MPI.COMM_WORLD.size != 2, reason="on 2 MPI ranks (./leuko test)")
 def test_serial_checkpoint_resumes_on_two_ranks(tmp_path_factory):
-    import dolfinx_leuko.scenes.adhesion  # noqa: F401  (PETSc starts on all ranks together)
-    from dolfinx_leuko import scenes
+    import dolfinx_leuko.runners.adhesion  # noqa: F401  (PETSc starts on all ranks together)
+    from dolfinx_leuko import runners
     from dolfinx_leuko.scene import load_scene
 
     world = MPI.COMM_WORLD
@@ -32,14 +32,14 @@ def test_serial_checkpoint_resumes_on_two_ranks(tmp_path_factory):
     # each rank: to t = 0.01 s in serial, then on to 0.02 s in serial (both ranks, so that
     # both compile the same forms in the same order before they work together)
     mine = tmp / f"serial{world.rank}"
-    scenes.run(scene, mine, MPI.COMM_SELF)
+    runners.run(scene, mine, MPI.COMM_SELF)
     if world.rank == 0:
         shutil.copytree(mine, tmp / "two")
         info = (tmp / "two" / "checkpoint" / "info.json").read_text()
         assert '"ranks": 1' in info
-    scenes.run(later, mine, MPI.COMM_SELF, resume=mine)
+    runners.run(later, mine, MPI.COMM_SELF, resume=mine)
     world.barrier()
-    summary = scenes.run(later, tmp / "two", world, resume=tmp / "two")  # on 2 ranks
+    summary = runners.run(later, tmp / "two", world, resume=tmp / "two")  # on 2 ranks
     if world.rank == 0:
         a = pd.read_csv(tmp / "serial0" / "history.csv")
         b = pd.read_csv(tmp / "two" / "history.csv")

@@ -7,12 +7,11 @@ from mpi4py import MPI
 import numpy as np
 import pytest
 
-from dolfinx_leuko.bonds import BondState, KineticsData
 from dolfinx_leuko.closure import FluidResultant, KineticLoad, ModelOptions
 from dolfinx_leuko.params import make_parameters
-from dolfinx_leuko.physics.peeling_zone import (centroid_x, contact_run, peeling_zone,
-                                                 zone_rules)
-from dolfinx_leuko.scenes.equilibrium import solve_equilibrium
+from dolfinx_leuko.physics.peeling_zone import centroid_x, contact_run, peeling_zone, zone_rules
+from dolfinx_leuko.problems.bond_state import BondState, KineticsData
+from dolfinx_leuko.runners.equilibrium import solve_equilibrium
 
 
 def test_peeling_zone_is_mesh_independent():
@@ -222,8 +221,8 @@ def test_rotation_about_the_pivot_exerts_no_interior_traction():
 def test_paper_rotation_makes_the_cytoplasm_viscosity_irrelevant(tmp_path):
     """With the paper's rotation about O the ring is in quasi-static elastic equilibrium:
     the same steps at μ_c = 10 and 1000 P give the same shapes (to solver tolerance)."""
+    from dolfinx_leuko.runners import adhesion
     from dolfinx_leuko.scene import load_scene
-    from dolfinx_leuko.scenes import adhesion
 
     comm = MPI.COMM_WORLD
     out = comm.bcast(str(tmp_path) if comm.rank == 0 else None, root=0)
@@ -254,8 +253,8 @@ def test_paper_rotation_makes_the_cytoplasm_viscosity_irrelevant(tmp_path):
 def test_a_bad_model_option_is_one_line_naming_it():
     """A [model] value outside its choices stops with one line: where it came from, the key
     and the allowed values; a mistyped key gets the closest one."""
+    from dolfinx_leuko.runners import adhesion
     from dolfinx_leuko.scene import SceneError, load_scene
-    from dolfinx_leuko.scenes import adhesion
 
     with pytest.raises(SceneError) as e:
         adhesion.validate(load_scene(None, ["model.kinetic_load=paper"]))

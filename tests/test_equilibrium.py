@@ -5,7 +5,7 @@ from mpi4py import MPI
 import pytest
 
 from dolfinx_leuko.params import make_parameters
-from dolfinx_leuko.scenes.equilibrium import solve_equilibrium, summarize
+from dolfinx_leuko.runners.equilibrium import solve_equilibrium, summarize
 
 
 def equilibrium(comm, tau):
@@ -52,13 +52,13 @@ def test_drag_scene_on_the_equilibrium_shape(tmp_path):
     then feels the same drag (same flow, the outline re-meshed from the written points)."""
     from pathlib import Path
 
-    from dolfinx_leuko import scenes
+    from dolfinx_leuko import runners
     from dolfinx_leuko.scene import load_scene
 
     repo = Path(__file__).resolve().parent.parent
     comm = MPI.COMM_WORLD
-    eq = scenes.run(load_scene(repo / "scenes" / "equilibrium.toml"), tmp_path / "eq", comm)
-    drag = scenes.run(load_scene(repo / "scenes" / "drag.toml", ['shape.type="points"',
+    eq = runners.run(load_scene(repo / "scenes" / "equilibrium.toml"), tmp_path / "eq", comm)
+    drag = runners.run(load_scene(repo / "scenes" / "drag.toml", ['shape.type="points"',
                                         f'shape.points="{tmp_path / "eq" / "shape.csv"}"',
                                         'mesh.h_cut="0.1 um"', "mesh.level=0"]),
                       tmp_path / "drag", comm)
@@ -70,8 +70,8 @@ def test_one_peeling_zone_rule_for_equilibrium_and_adhesion(tmp_path):
     reports it (one rule, physics/peeling_zone.py: along the wall, from the trailing end of
     the bonds to the zero of their stretch). Measured along σ in one and along x in the other,
     the two differed by 26 % (0.0838 against 0.0665)."""
+    from dolfinx_leuko.runners import adhesion
     from dolfinx_leuko.scene import load_scene
-    from dolfinx_leuko.scenes import adhesion
 
     comm = MPI.COMM_WORLD
     p = make_parameters({"wall_shear_stress": 6.0})

@@ -218,7 +218,7 @@ def test_cap_drag_serial_equals_parallel():
 
 def test_goldman_sphere_exceeds_the_ring():
     """Fig 6: the Goldman sphere's drag is larger than the 2D ring's (× w) for Table 1."""
-    from dolfinx_leuko.scenes.drag import goldman
+    from dolfinx_leuko.runners.drag import goldman
 
     p = make_parameters()
     r, _ = cap_flow(MPI.COMM_WORLD, level=0)

@@ -7,9 +7,9 @@ from mpi4py import MPI
 import numpy as np
 import pytest
 
-from dolfinx_leuko.bonds import crossing_time
 from dolfinx_leuko.gather import gather_by_sigma
 from dolfinx_leuko.params import make_parameters
+from dolfinx_leuko.problems.bond_state import crossing_time
 from dolfinx_leuko.scaling import Scaling
 
 

@@ -21,7 +21,7 @@ def snippet() -> str:
 def test_from_python_snippet(tmp_path, monkeypatch, capsys):
     code = snippet()
     assert "load_scene(None, overrides)" in code
-    assert "scenes.run(scene, out, MPI.COMM_WORLD)" in code
+    assert "runners.run(scene, out, MPI.COMM_WORLD)" in code
     # the same lines, with the tiny settings put before the snippet's own overrides
     tiny = code.replace("overrides = [", f"overrides = {TINY!r} + [", 1)
     assert tiny != code

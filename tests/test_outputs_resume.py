@@ -57,8 +57,8 @@ def test_resume_of_a_finished_run_changes_nothing(finished):
     # a later end is not finished: asking for it would go on (checked without running it)
     from dolfinx_leuko.io.adhesion_output import finished as is_finished
     from dolfinx_leuko.io.adhesion_output import read_checkpoint
+    from dolfinx_leuko.runners import adhesion as A
     from dolfinx_leuko.scene import load_scene
-    from dolfinx_leuko.scenes import adhesion as A
 
     st, _ = read_checkpoint(full, MPI.COMM_SELF)
     for sets, done in (([], True), (['time.end="0.05 s"'], False)):
@@ -75,7 +75,7 @@ def test_resumed_plots_are_those_of_the_whole_run(tmp_path, monkeypatch):
     import numpy as np
     from matplotlib.image import imread
 
-    from dolfinx_leuko import scenes
+    from dolfinx_leuko import runners
     from dolfinx_leuko.io import adhesion_plots
     from dolfinx_leuko.scene import load_scene
 
@@ -90,15 +90,15 @@ def test_resumed_plots_are_those_of_the_whole_run(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "s.toml").write_text(SCENE)
     comm = MPI.COMM_SELF
-    scenes.run(load_scene(tmp_path / "s.toml"), tmp_path / "full", comm)
-    stopped = scenes.run(load_scene(tmp_path / "s.toml", ["time.max_steps=2"]),
+    runners.run(load_scene(tmp_path / "s.toml"), tmp_path / "full", comm)
+    stopped = runners.run(load_scene(tmp_path / "s.toml", ["time.max_steps=2"]),
                          tmp_path / "part", comm)
     assert stopped["stopped"].startswith("stopped after time.max_steps = 2")
     part = tmp_path / "part"
     # as if the run had gone on past its checkpoint and been killed: an output of later
     for name in ("shape_007_t9.9999.csv", "bonds_007_t9.9999.csv", "bonds_007_t9.9999.csv.json"):
         (part / "fields" / name).write_text("x\n1\n")
-    resumed = scenes.run(load_scene(part / "scene_input.toml", ["time.max_steps=5000"]), part,
+    resumed = runners.run(load_scene(part / "scene_input.toml", ["time.max_steps=5000"]), part,
                          comm, resume=part)
     assert not resumed["stopped"] and resumed["steps"] > 2
     assert sorted(f.name for f in (part / "fields").glob("*.csv*")) == sorted(

@@ -9,7 +9,7 @@ import pytest
 from dolfinx_leuko.params import make_parameters
 from dolfinx_leuko.problems.adhered_ring import AdhesionSetup, solve_adhered_ring
 from dolfinx_leuko.problems.shell import ShellMaterial
-from dolfinx_leuko.scenes.peel import simulate, softest_eigenvalue
+from dolfinx_leuko.runners.peel import simulate, softest_eigenvalue
 
 P = make_parameters()
 

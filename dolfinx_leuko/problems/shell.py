@@ -12,8 +12,8 @@ with the loads
 - a uniform body load ``body`` (per reference length),
 - fluid tractions ``traction_n``, ``traction_t`` (outward normal and tangential, per current
   length; DG2 fields on the S-mesh), or the fluid force ``fluid_force`` per reference length
-  (a DG0 vector field: the conservative transfer of :mod:`dolfinx_leuko.coupling`),
-- bond springs (:mod:`dolfinx_leuko.physics.bonds`: density, anchors, K_s, L_b),
+  (a DG0 vector field: the conservative transfer of :mod:`dolfinx_leuko.coupling.exterior`),
+- bond springs (:mod:`dolfinx_leuko.physics.springs`: density, anchors, K_s, L_b),
 - the wall repulsion (stiffness, reach, a mask).
 
 All in the nondimensional units of :mod:`dolfinx_leuko.scaling` (R_c, B/R_c², B/R_c³).
@@ -35,8 +35,8 @@ from dolfinx import fem
 from dolfinx_leuko.forms import FormTemplate, abstract_domain
 from dolfinx_leuko.gather import gather_by_sigma
 from dolfinx_leuko.geometry.ring import RingMesh, sigma_of
-from dolfinx_leuko.physics import bonds as bond_physics
 from dolfinx_leuko.physics import shell as phys
+from dolfinx_leuko.physics import springs as bond_physics
 from dolfinx_leuko.real_space import real_functionspace
 from dolfinx_leuko.solvers import NewtonResult, direct_solver, newton_block
 

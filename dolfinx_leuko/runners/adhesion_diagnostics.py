@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from dolfinx_leuko.coupling import applied_fluid_resultant
+from dolfinx_leuko.coupling.exterior import applied_fluid_resultant
 from dolfinx_leuko.gather import gather_by_sigma
 from dolfinx_leuko.physics.peeling_zone import contact_run, peeling_zone
 from dolfinx_leuko.scaling import Scaling

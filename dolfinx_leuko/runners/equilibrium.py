@@ -4,7 +4,7 @@ The ring adhered by bonds at N_b0 over the initial contact length L_c0, in elast
 equilibrium under the exterior flow.
 
 Shell ↔ exterior flow are iterated to a fixed point on the shape: the flow around the current
-shape gives the fluid traction (:mod:`dolfinx_leuko.coupling`), the shell with the bonds
+shape gives the fluid traction (:mod:`dolfinx_leuko.coupling.exterior`), the shell with the bonds
 finds its equilibrium under it, and so on until the shape moves by less than ``tol``. The
 traction is ramped in over the first iterations and under-relaxed.
 
@@ -24,7 +24,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from dolfinx_leuko.continuation import FLUID_FIELDS, ramp_fluid_load
-from dolfinx_leuko.coupling import (
+from dolfinx_leuko.coupling.exterior import (
     applied_fluid_resultant,
     conservative_fluid_force,
     fluid_traction_on_shell,

@@ -53,12 +53,12 @@ from mpi4py import MPI
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
-from dolfinx_leuko.bonds import BondState, KineticsData, crossing_time
 from dolfinx_leuko.io.tables import provenance, write_csv, write_json, write_resolved
 from dolfinx_leuko.log import logger
 from dolfinx_leuko.params import ParameterError, quantity
 from dolfinx_leuko.physics import kinetics as kin
 from dolfinx_leuko.problems.adhered_ring import AdhesionSetup, solve_adhered_ring
+from dolfinx_leuko.problems.bond_state import BondState, KineticsData, crossing_time
 from dolfinx_leuko.problems.shell import ShellMaterial
 from dolfinx_leuko.scene import Scene, SceneError, describe_error
 from dolfinx_leuko.solvers import SolverError

@@ -12,10 +12,10 @@ from pathlib import Path
 from dolfinx_leuko.scene import Scene, SceneError
 
 RUNNERS: dict[str, str] = {
-    "drag": "dolfinx_leuko.scenes.drag",
-    "peel": "dolfinx_leuko.scenes.peel",
-    "equilibrium": "dolfinx_leuko.scenes.equilibrium",
-    "adhesion": "dolfinx_leuko.scenes.adhesion",
+    "drag": "dolfinx_leuko.runners.drag",
+    "peel": "dolfinx_leuko.runners.peel",
+    "equilibrium": "dolfinx_leuko.runners.equilibrium",
+    "adhesion": "dolfinx_leuko.runners.adhesion",
 }
 
 

@@ -1,6 +1,6 @@
 """The ``adhesion`` scene: from the t0 equilibrium through t_p into peeling (docs/model.md §7).
 
-1. t0 (:mod:`dolfinx_leuko.scenes.equilibrium`): the ring adhered over L_c0 with N_b0, in
+1. t0 (:mod:`dolfinx_leuko.runners.equilibrium`): the ring adhered over L_c0 with N_b0, in
    elastic equilibrium under the exterior flow (the paper's t0). With ``time.onset_from`` =
    τ_w0 the t0 equilibrium is taken under τ_w0 and the flow steps to τ_w at t0+ (a flow
    onset: the cell then creeps at a rate set by μ_c, which makes μ_c measurable).
@@ -8,7 +8,7 @@
    - the bond density advanced by the kinetics at the current stretch (exact Riccati step,
      eqs 7-9), new bonds anchored under the membrane (operator splitting);
    - the shell and the cytoplasm solved together: one Newton solve of the shell with the
-     condensed interior operator (:mod:`dolfinx_leuko.interior_coupling`), the interior mesh
+     condensed interior operator (:mod:`dolfinx_leuko.coupling.interior`), the interior mesh
      moved by ALE to the shape at the start of the step and remeshed when its quality drops;
    - the exterior flow recomputed when the shape has moved by more than ``flow_tol`` since
      the last flow solve (its traction lagged, docs/model.md §7.2);
@@ -54,12 +54,15 @@ from pathlib import Path
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from dolfinx_leuko.bonds import BondState, KineticsData, crossing_time
 from dolfinx_leuko.closure import FluidResultant, KineticLoad, ModelOptions
 from dolfinx_leuko.continuation import ramp_fluid_load
-from dolfinx_leuko.coupling import conservative_fluid_force, fluid_traction_on_shell, shell_outline
+from dolfinx_leuko.coupling.exterior import (
+    conservative_fluid_force,
+    fluid_traction_on_shell,
+    shell_outline,
+)
+from dolfinx_leuko.coupling.interior import ViscousCoupling
 from dolfinx_leuko.geometry.shapes import ShapeError
-from dolfinx_leuko.interior_coupling import ViscousCoupling
 from dolfinx_leuko.interrupt import stop_on_signal
 from dolfinx_leuko.io import adhesion_output as out_io
 from dolfinx_leuko.io.progress import RunProgress
@@ -67,10 +70,11 @@ from dolfinx_leuko.io.tables import provenance, write_json, write_resolved
 from dolfinx_leuko.log import logger
 from dolfinx_leuko.params import ParameterError, quantity
 from dolfinx_leuko.physics.peeling_zone import centroid_x
+from dolfinx_leuko.problems.bond_state import BondState, KineticsData, crossing_time
 from dolfinx_leuko.problems.interior_operator import InteriorOperator
+from dolfinx_leuko.runners.adhesion_diagnostics import diagnostics, wall_contact_length  # noqa: F401
+from dolfinx_leuko.runners.equilibrium import solve_equilibrium
 from dolfinx_leuko.scene import Scene, SceneError, describe_error
-from dolfinx_leuko.scenes.adhesion_diagnostics import diagnostics, wall_contact_length  # noqa: F401
-from dolfinx_leuko.scenes.equilibrium import solve_equilibrium
 from dolfinx_leuko.solvers import SolverError
 
 # Newton's absolute tolerance on the shell's nodal forces (units B/R_c²: the drag on the
