@@ -23,7 +23,6 @@ Writes ``DIR/fidelity.json`` and ``DIR/fidelity.md`` (``sensitivity.*`` with
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import subprocess
@@ -33,6 +32,9 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _common as bench  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT = ROOT / "dolfinx_leuko" / "runners" / "default.toml"
@@ -101,51 +103,46 @@ def run_case(label: str, scene: Path, sets: list[str], out: Path) -> dict:
     return row
 
 
-def fmt(v, f=".3g"):
-    return "—" if v is None else format(v, f)
+fmt = bench.fmt
 
 
 def pct(v):
-    return "—" if v is None else f"{100 * v:.1f}"
+    return bench.DASH if v is None else f"{100 * v:.1f}"
 
 
-def table(rows: list[dict]) -> list[str]:
-    lines = ["| τ_w | case | t_p (s) | β | θ_b t0 / t_p (°) | tilt t0 / t_p (°) | "
-             "δ/L_c t0 / t_p (%) | L_c t0 / t_p (µm) | F_s t0 / t_p (1e-5 dyn) | ended |",
-             "|---" * 10 + "|"]
-    for r in rows:
-        tau = r.get("parameters", {}).get("wall_shear_stress")
-        fs0, fsp = r.get("drag_force_t0_dyn"), r.get("drag_force_tp_dyn")
-        lines.append(
-            f"| {fmt(tau, 'g')} | {r['case']} | {fmt(r.get('peeling_time_s'), '.3f')} | "
-            f"{fmt(r.get('shape_change_ratio'), '.3f')} | "
-            f"{fmt(r.get('bond_force_angle_deg_t0'), '.1f')} / "
-            f"{fmt(r.get('bond_force_angle_deg_tp'), '.1f')} | "
-            f"{fmt(r.get('bond_tilt_deg_t0'), '.1f')} / {fmt(r.get('bond_tilt_deg_tp'), '.1f')} | "
-            f"{pct(r.get('peeling_zone_ratio_t0'))} / {pct(r.get('peeling_zone_ratio_tp'))} | "
-            f"{fmt(r.get('contact_length_t0_um'), '.2f')} / "
-            f"{fmt(r.get('contact_length_tp_um'), '.2f')} | "
-            f"{fmt(None if fs0 is None else fs0 * 1e5, '.3f')} / "
-            f"{fmt(None if fsp is None else fsp * 1e5, '.3f')} | "
-            f"{(r.get('stopped') or 'at t_p')[:60]} |")
-    return lines
+def pair(a: str, b: str, spec: str, scale: float = 1.0):
+    """A cell 'a / b' of two summary values (a dash for a missing one)."""
+    def cell(r):
+        return " / ".join(fmt(None if r.get(k) is None else r[k] * scale, spec) for k in (a, b))
+    return cell
 
 
-def sensitivity_table(rows: list[dict]) -> list[str]:
-    lines = ["| closure | varied | value | t_p (s) | β | θ_b t_p (°) | δ/L_c t0 / t_p (%) | "
-             "L_c t0 / t_p (µm) | H_c/W_c t0 / t_p | ended |", "|---" * 10 + "|"]
-    for r in rows:
-        lines.append(f"| {r['closure']} | {r['varied']} | {r['value']} | "
-                     f"{fmt(r.get('peeling_time_s'), '.3f')} "
-                     f"| {fmt(r.get('shape_change_ratio'), '.3f')} | "
-                     f"{fmt(r.get('bond_force_angle_deg_tp'), '.1f')} | "
-                     f"{pct(r.get('peeling_zone_ratio_t0'))} / "
-                     f"{pct(r.get('peeling_zone_ratio_tp'))} | "
-                     f"{fmt(r.get('contact_length_t0_um'), '.2f')} / "
-                     f"{fmt(r.get('contact_length_tp_um'), '.2f')} | "
-                     f"{fmt(r.get('shape_ratio_t0'), '.3f')} / {fmt(r.get('shape_ratio_tp'), '.3f')} | "
-                     f"{(r.get('stopped') or 'at t_p')[:60]} |")
-    return lines
+def pct_pair(a: str, b: str):
+    return lambda r: f"{pct(r.get(a))} / {pct(r.get(b))}"
+
+
+def ended(r) -> str:
+    return (r.get("stopped") or "at t_p")[:60]
+
+
+FIDELITY_COLUMNS = [
+    ("τ_w", lambda r: fmt(r.get("parameters", {}).get("wall_shear_stress"), "g")),
+    ("case", "case"), ("t_p (s)", ("peeling_time_s", ".3f")), ("β", ("shape_change_ratio", ".3f")),
+    ("θ_b t0 / t_p (°)", pair("bond_force_angle_deg_t0", "bond_force_angle_deg_tp", ".1f")),
+    ("tilt t0 / t_p (°)", pair("bond_tilt_deg_t0", "bond_tilt_deg_tp", ".1f")),
+    ("δ/L_c t0 / t_p (%)", pct_pair("peeling_zone_ratio_t0", "peeling_zone_ratio_tp")),
+    ("L_c t0 / t_p (µm)", pair("contact_length_t0_um", "contact_length_tp_um", ".2f")),
+    ("F_s t0 / t_p (1e-5 dyn)", pair("drag_force_t0_dyn", "drag_force_tp_dyn", ".3f", 1e5)),
+    ("ended", ended)]
+
+SENSITIVITY_COLUMNS = [
+    ("closure", "closure"), ("varied", "varied"), ("value", "value"),
+    ("t_p (s)", ("peeling_time_s", ".3f")), ("β", ("shape_change_ratio", ".3f")),
+    ("θ_b t_p (°)", ("bond_force_angle_deg_tp", ".1f")),
+    ("δ/L_c t0 / t_p (%)", pct_pair("peeling_zone_ratio_t0", "peeling_zone_ratio_tp")),
+    ("L_c t0 / t_p (µm)", pair("contact_length_t0_um", "contact_length_tp_um", ".2f")),
+    ("H_c/W_c t0 / t_p", pair("shape_ratio_t0", "shape_ratio_tp", ".3f")),
+    ("ended", ended)]
 
 
 def zone_rules_run(scene: Path, sets: list[str], out: Path) -> list[dict]:
@@ -184,17 +181,16 @@ def zone_rules_run(scene: Path, sets: list[str], out: Path) -> list[dict]:
 
 def zone_rules_table(rows: list[dict]) -> list[str]:
     labels = " | ".join(f"{r['state']} (t = {r['t_s']:.3f} s)" for r in rows)
-    lines = [f"| rule | δ/L_c (%): {labels} | δ (µm) |", "|---|---|---|"]
-    for rule in rows[0]["delta_um"]:
-        ratio = " / ".join(f"{100 * r['delta_um'][rule] / r['contact_length_um']:.2f}"
-                           for r in rows)
-        lines.append(f"| {rule} | {ratio} | "
-                     + " / ".join(f"{r['delta_um'][rule]:.3f}" for r in rows) + " |")
-    return lines
+    columns = [
+        ("rule", "rule"),
+        (f"δ/L_c (%): {labels}", lambda q: " / ".join(
+            f"{100 * r['delta_um'][q['rule']] / r['contact_length_um']:.2f}" for r in rows)),
+        ("δ (µm)", lambda q: " / ".join(f"{r['delta_um'][q['rule']]:.3f}" for r in rows))]
+    return bench.table(columns, [{"rule": rule} for rule in rows[0]["delta_um"]])
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = bench.parser(__doc__, "fidelity", scene=True, json_file=False)
     ap.add_argument("--taus", default="3,6,9")
     ap.add_argument("--cases", default=",".join(CASES))
     ap.add_argument("--jobs", type=int, default=2)
@@ -208,17 +204,13 @@ def main() -> None:
     ap.add_argument("--zone-rules", action="store_true",
                     help="one run of scenes/paper.toml (with --set): δ by each rule of "
                     "physics.peeling_zone.zone_rules at t0 and t_p, from the same states")
-    ap.add_argument("--out", default="results/bench-fidelity")
-    ap.add_argument("--set", action="append", default=[])
-    args = ap.parse_args()
+    args = bench.parse(ap)
     out = Path(args.out)
     if args.zone_rules:
         rows = zone_rules_run(PAPER, args.set, out / "run")
         lines = zone_rules_table(rows) + ["", f"scenes/paper.toml {' '.join(args.set)}"]
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "zone_rules.json").write_text(json.dumps(rows, indent=2))
-        (out / "zone_rules.md").write_text("\n".join(lines) + "\n")
-        print("\n".join(lines))
+        bench.write_json(out / "zone_rules.json", rows)
+        bench.write_markdown(out / "zone_rules.md", lines)
         return
     common = [f"time.limit={args.limit}", 'time.after_peeling="0.05 s"',
               f"time.max_change={args.max_change}", 'time.fields_every="100 s"', *args.set]
@@ -254,11 +246,11 @@ def main() -> None:
     def write():
         """The table so far (in the order of the jobs): nothing is lost if the bench stops."""
         rows = [done[k] for k in sorted(done)]
-        (out / f"{stem}.json").write_text(json.dumps(rows, indent=2, default=str))
-        lines = sensitivity_table(rows) if args.sensitivity else table(rows)
+        bench.write_json(out / f"{stem}.json", rows)
+        lines = bench.table(SENSITIVITY_COLUMNS if args.sensitivity else FIDELITY_COLUMNS, rows)
         lines += ["", f"Common settings: {' '.join(common)}",
                   "The paper: " + "; ".join(f"{k}: {v}" for k, v in PAPER_VALUES.items())]
-        (out / f"{stem}.md").write_text("\n".join(lines) + "\n")
+        bench.write_markdown(out / f"{stem}.md", lines, echo=False)
         return lines
 
     with ThreadPoolExecutor(max_workers=args.jobs) as ex:
