@@ -133,8 +133,7 @@ def main() -> None:
               for mu in (10.0, 100.0, 1000.0)}
     rows = []
     for mu, sc in scenes.items():
-        tab, p = A._tables(sc), sc.physical()
-        sim = A.Adhesion(comm, p, tab, A._resolve(tab, p))
+        sim = A.Adhesion(comm, sc.physical(), sc.resolved())
         for dt in (1e-3, 1e-2, 1e-1):
             ref = None
             for method in ("condensed", "dirichlet-neumann", "iqn-ils"):

@@ -43,13 +43,13 @@ def level_scene(edge_nm: int, sets: list[str]):
 
 
 def run_level(scene, edge_nm: int, comm) -> dict:
-    tables, p, lc, pull, edge, t_end, max_step = peel.resolve(scene)
+    cfg, p = scene.resolved(), scene.physical()
     t0 = time.perf_counter()
-    h = peel.simulate(comm, p, lc, pull, edge, t_end, tables.max_change, max_step,
-                      tables.rate_law, detach_stretch=tables.detach_stretch,
-                      repulsion_stiffness=tables.repulsion_stiffness)
+    h = peel.simulate(comm, p, cfg.contact_length, cfg.pull, cfg.edge, cfg.end, cfg.max_change,
+                      cfg.max_step, cfg.rate_law, detach_stretch=cfg.detach_stretch,
+                      repulsion_stiffness=cfg.repulsion_stiffness)
     met = h.fronts_meet is not None
-    return {"edge_nm": edge_nm, "max_change": tables.max_change, "pull_dyn_cm": pull,
+    return {"edge_nm": edge_nm, "max_change": cfg.max_change, "pull_dyn_cm": cfg.pull,
             "first_rupture_s": h.first_rupture, "detachment_s": h.detachment,
             "stretch_2Lb_s": h.runaway_time(2.0) if met else None,
             "stretch_4Lb_s": h.runaway_time(4.0) if met else None,

@@ -41,12 +41,13 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from dolfinx_leuko.gather import gather_by_sigma
 from dolfinx_leuko.physics.peeling_zone import (
     PeelingZone,
-    _integral,
     balance_load,
     contact_run,
     peeling_zone,
+    piecewise_linear_integral,
 )
 
 KINETIC_LOADS = ("local", "paper_shared", "paper_profile")
@@ -103,24 +104,19 @@ class ZoneLoad:
 
 
 def gathered_profile(bonds, xi: np.ndarray, height: bool = False):
-    """(σ, x, ξ, N) of all bond dofs on every rank, one entry per material point, sorted;
-    with ``height`` also the membrane's height y: (σ, x, ξ, N, y).
+    """(σ, x, ξ, N) of all bond dofs on every rank, one entry per material point, sorted.
 
-    At a cell end the two DG1 values differ only where a bonded zone ends; the larger N,
-    the bonded side's, is kept.
+    With ``height`` also the membrane's height y: (σ, x, ξ, N, y). At a cell end the two DG1
+    values differ only where a bonded zone ends; the larger N, the bonded side's, is kept
+    (on a tie the dof first in σ: :func:`dolfinx_leuko.gather.gather_by_sigma`).
     """
-    comm = bonds.shell.comm
     n = bonds.N.function_space.dofmap.index_map.size_local
     pos = bonds.positions()
-    cols = (bonds.sigma[:n], pos[:n, 0], xi[:n], bonds.N.x.array[:n]) \
-        + ((pos[:n, 1],) if height else ())
-    parts = comm.allgather(cols)
-    cols = [np.concatenate([p[k] for p in parts]) for k in range(len(cols))]
-    key = np.round(cols[0], 12)
-    order = np.lexsort((-cols[3], key))
-    ks = key[order]
-    pick = order[np.r_[True, ks[1:] != ks[:-1]]]
-    return tuple(c[pick] for c in cols)
+    sigma = bonds.sigma[:n]
+    cols = (pos[:n, 0], xi[:n], bonds.N.x.array[:n]) + ((pos[:n, 1],) if height else ())
+    # σ goes in twice: a merged row carries σ rounded to the key, the profile the kept dof's own
+    _, *prof = gather_by_sigma(bonds.shell.comm, sigma, sigma, *cols, merge="max", by=3)
+    return tuple(prof)
 
 
 class KineticLoad:
@@ -184,5 +180,6 @@ class KineticLoad:
 
     def _gross(self, s, xi, N, z: PeelingZone) -> float:
         """K_s ∫_δ N_b max(ξ, 0) dS × w (dyn): the springs' own pull in δ."""
-        return self.Ks * _integral(s, N, z.sigma_start, z.sigma_end, np.maximum(xi, 0.0)) * self.w
+        return self.Ks * piecewise_linear_integral(s, N, z.sigma_start, z.sigma_end,
+                                                   np.maximum(xi, 0.0)) * self.w
 

@@ -78,18 +78,22 @@ REGISTRY: dict[str, Parameter] = {
            "paper uses 3, 6, 9", low_open=True),
         _P("initial_contact_length", "L_c0", "cm", 2.0e-4, 0.0, 8.0e-4,
            "chosen: about 2 um, the t0 contact of Figs 1(a) and 4(a)"),
-        _P("area_rule", "", "", "volume/width", source="paper: V = area × width = 4πR_c³/3 (docs/model.md §8)",
+        _P("area_rule", "", "", "volume/width",
+           source="paper: V = area × width = 4πR_c³/3 (docs/model.md §8)",
            choices=("volume/width", "circle")),
     ]
 }
 
 
 @cache
-def _ureg():
+def unit_registry():
+    """The pint unit registry that reads every quantity with units.
+
+    One per process, made on first use (importing pint is slow).
+    """
     import pint
 
-    ureg = pint.UnitRegistry()
-    return ureg
+    return pint.UnitRegistry()
 
 
 def quantity(name: str, value: Any, unit: str, low: float = -math.inf,
@@ -103,7 +107,7 @@ def quantity(name: str, value: Any, unit: str, low: float = -math.inf,
         raise ParameterError(f"{name} = {value!r}: expected a number [{unit}] or a string")
     if isinstance(value, str):
         try:
-            x = float(_ureg().Quantity(value).to(unit or "dimensionless").magnitude)
+            x = float(unit_registry().Quantity(value).to(unit or "dimensionless").magnitude)
         except Exception as e:
             raise ParameterError(f"{name} = {value!r}: cannot read it as a quantity in "
                                  f"{unit or 'no unit'} ({type(e).__name__}: {e})") from None
@@ -138,7 +142,7 @@ def to_cgs(key: str, value: Any) -> float | str:
     if isinstance(value, int | float):
         x = float(value)
     elif isinstance(value, str):
-        ureg = _ureg()
+        ureg = unit_registry()
         try:
             q = ureg.Quantity(value)
             x = float(q.to(p.unit or "dimensionless").magnitude)

@@ -1,8 +1,9 @@
 """Scene files: one TOML file says which physics are on, the parameters, resolution and outputs.
 
 A scene is read, overridden with ``--set dotted.key=value``, validated (pydantic for the
-structure, :mod:`dolfinx_leuko.params` for the physical parameters) and handed to the scene
-kind that runs it (:mod:`dolfinx_leuko.runners`).
+structure, :mod:`dolfinx_leuko.params` for the physical parameters, :mod:`dolfinx_leuko.schema`
+for the kind's tables: :meth:`Scene.resolved`) and handed to the scene kind that runs it
+(:mod:`dolfinx_leuko.runners`).
 """
 
 from __future__ import annotations
@@ -16,8 +17,9 @@ from typing import Any, Literal, get_args, get_origin
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from dolfinx_leuko.params import ParameterError, Parameters, make_parameters, to_cgs
+from dolfinx_leuko.schema import KIND_NAMES
 
-KINDS = ("drag", "equilibrium", "adhesion", "peel")
+KINDS = KIND_NAMES  # the scene kinds (dolfinx_leuko.schema.KINDS)
 DEFAULT_SCENE = Path(__file__).parent / "runners" / "default.toml"
 
 
@@ -35,7 +37,7 @@ class Scene(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    kind: Literal["drag", "equilibrium", "adhesion", "peel"]
+    kind: Literal[KINDS]
     name: str = ""
     description: str = ""
     parameters: dict[str, float | int | str] = Field(default_factory=dict)
@@ -51,6 +53,15 @@ class Scene(BaseModel):
     def physical(self) -> Parameters:
         """The validated physical parameters in CGS."""
         return make_parameters(self.parameters)
+
+    def resolved(self):
+        """The kind's tables checked and resolved, in CGS.
+
+        See :func:`dolfinx_leuko.schema.resolve` (SceneError naming the key).
+        """
+        from dolfinx_leuko.schema import resolve
+
+        return resolve(self)
 
 
 def to_toml(data: dict[str, Any]) -> str:
@@ -82,7 +93,7 @@ def to_toml(data: dict[str, Any]) -> str:
 # What load_scene_data learnt about each scene source (the file, or a name such as "fit"):
 # its kind, which table holds which key, and which dotted keys came from ``--set`` (with the
 # text the user typed). describe_error reads it, so that the errors of the kinds' tables
-# (validated later, in dolfinx_leuko/runners/) name the table and where the value came from.
+# (validated later, in dolfinx_leuko/schema.py) name the table and where the value came from.
 _ORIGINS: dict[str, dict[str, Any]] = {}
 
 
@@ -95,8 +106,10 @@ def _register(data: dict[str, Any], source: str, sets: dict[str, str] | None) ->
 
 
 def _where(rec: dict, dotted: str, source: str) -> str:
-    """``--set ITEM`` if the user gave ``dotted`` (or its table) on the command line, else
-    the file."""
+    """Where ``dotted`` came from: ``--set ITEM`` if given on the command line, else the file.
+
+    ``--set ITEM`` also when the user gave its table (or a key inside ``dotted``).
+    """
     sets = rec.get("sets", {})
     parts = dotted.split(".")
     for n in range(len(parts), 0, -1):
@@ -105,6 +118,16 @@ def _where(rec: dict, dotted: str, source: str) -> str:
             return f"--set {item}"
     inside = [v for k, v in sets.items() if k.startswith(dotted + ".")]
     return f"--set {inside[0]}" if inside else source
+
+
+def origin(source: str, dotted: str) -> str:
+    """Where the value of ``dotted`` (``mesh.h_cut``) of a scene came from.
+
+    ``--set ITEM`` if the user gave it on the command line, else the file ``source`` ("" if
+    the scene has no source).
+    """
+    rec = _ORIGINS.get(source, {})
+    return _where(rec, dotted, source) if (rec or source) else ""
 
 
 def _model_named(title: str):

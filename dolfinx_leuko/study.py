@@ -199,10 +199,10 @@ def _number(v) -> float | None:
     if isinstance(v, int | float) and not isinstance(v, bool):
         return float(v)
     if isinstance(v, str):
-        from dolfinx_leuko.params import _ureg
+        from dolfinx_leuko.params import unit_registry
 
         try:
-            return float(_ureg().Quantity(v).magnitude)
+            return float(unit_registry().Quantity(v).magnitude)
         except Exception:
             return None
     return None

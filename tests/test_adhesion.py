@@ -111,8 +111,7 @@ def _simulation(comm, steps, **time_table):
     sc = Scene(kind="adhesion", name="t", parameters={"wall_shear_stress": 6.0},
                shape={"contact_length": "1.5 um"}, mesh={"edge": "40 nm", "margin": "0.3 um"},
                time={"first_step": "0.01 s", **time_table})
-    tab, p = A._tables(sc), sc.physical()
-    sim = A.Adhesion(comm, p, tab, A._resolve(tab, p))
+    sim = A.Adhesion(comm, sc.physical(), sc.resolved())
     rows = []
     for _ in range(steps):
         info = sim.advance()
@@ -183,8 +182,7 @@ def _peeling_time(tau_w, K_ts=3.96):
                parameters={"wall_shear_stress": tau_w, "transition_stiffness": K_ts},
                shape={"contact_length": "1.5 um"}, mesh={"edge": "40 nm", "margin": "0.3 um"},
                time={"first_step": "0.01 s", "max_log_change": 0.3})
-    tab, p = A._tables(sc), sc.physical()
-    sim = A.Adhesion(MPI.COMM_WORLD, p, tab, A._resolve(tab, p))
+    sim = A.Adhesion(MPI.COMM_WORLD, sc.physical(), sc.resolved())
     while sim.t_p is None and sim.step < 400:
         sim.advance()
         sim.refresh_exterior()
@@ -213,8 +211,7 @@ def _onset(mu_c, t_end):
                parameters={"wall_shear_stress": 6.0, "cytoplasm_viscosity": mu_c},
                shape={"contact_length": "1.5 um"}, mesh={"edge": "40 nm", "margin": "0.3 um"},
                time={"first_step": "2e-4 s", "max_step": "5e-4 s", "onset_from": 1.0})
-    tab, p = A._tables(sc), sc.physical()
-    sim = A.Adhesion(MPI.COMM_WORLD, p, tab, A._resolve(tab, p))
+    sim = A.Adhesion(MPI.COMM_WORLD, sc.physical(), sc.resolved())
     rows = [A.diagnostics(sim, {})]
     sim.start_flow()
     rows.append(A.diagnostics(sim, {}))

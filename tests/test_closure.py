@@ -115,17 +115,15 @@ def _rates_under(bonds, load):
 
 
 def _integral_over_zone(bonds, z, f, g):
-    """∫_δ f g dσ from every rank's dofs (one value per σ; f, g piecewise linear)."""
-    from dolfinx_leuko.physics.peeling_zone import _integral
+    """∫_δ f g dσ from every rank's dofs (one value per σ, the larger N's at a cell end; f, g
+    piecewise linear)."""
+    from dolfinx_leuko.gather import gather_by_sigma
+    from dolfinx_leuko.physics.peeling_zone import piecewise_linear_integral
 
-    comm = bonds.shell.comm
     n = bonds.N.function_space.dofmap.index_map.size_local
-    parts = comm.allgather((bonds.sigma[:n], f[:n], g[:n], bonds.N.x.array[:n]))
-    s, u, v, N = (np.concatenate([a[k] for a in parts]) for k in range(4))
-    key = np.round(s, 12)
-    order = np.lexsort((-N, key))
-    pick = order[np.r_[True, key[order][1:] != key[order][:-1]]]
-    return _integral(s[pick], u[pick], z.sigma_start, z.sigma_end, v[pick])
+    s, u, v, _ = gather_by_sigma(bonds.shell.comm, bonds.sigma[:n], f[:n], g[:n],
+                                 bonds.N.x.array[:n], merge="max", by=2)
+    return piecewise_linear_integral(s, u, z.sigma_start, z.sigma_end, v)
 
 
 @pytest.mark.parallel
@@ -136,7 +134,7 @@ def test_paper_load_carries_the_fluid_resultant(bonded_ring, mode):
     p, eq, bonds = bonded_ring
     R, w = p.cell_radius, p.ring_width
     load = KineticLoad(ModelOptions(kinetic_load=mode), p.bond_stiffness, w, R)
-    xO = centroid_x(bonds.shell.comm.bcast(bonds.shell.shape(), root=0)[:, 1:])
+    xO = centroid_x(bonds.shell.shape_everywhere()[:, 1:])
     load.fluid = FluidResultant(drag=1.9e-5, torque=-5.1e-9, pivot_x=xO)
     xi, z, in_d, beyond, kp, km = _rates_under(bonds, load)
     comm = bonds.shell.comm
@@ -186,7 +184,7 @@ def test_circle_start_is_the_unloaded_bonded_ring(bonded_ring):
     symmetric about x = 0 (x(−σ) = −x(σ), y(−σ) = y(σ)) and its bonds pull straight down."""
     p, eq, bonds = bonded_ring
     assert eq["flow_result"] is None
-    xs = eq["shell"].comm.bcast(eq["shell"].shape(), root=0)
+    xs = eq["shell"].shape_everywhere()
     s, x, y = xs[:, 0], xs[:, 1], xs[:, 2]
     per = 2.0 * math.pi
     assert np.abs(np.interp(-s, s, x, period=per) + x).max() < 1e-8
@@ -253,14 +251,13 @@ def test_paper_rotation_makes_the_cytoplasm_viscosity_irrelevant(tmp_path):
 def test_a_bad_model_option_is_one_line_naming_it():
     """A [model] value outside its choices stops with one line: where it came from, the key
     and the allowed values; a mistyped key gets the closest one."""
-    from dolfinx_leuko.runners import adhesion
     from dolfinx_leuko.scene import SceneError, load_scene
 
     with pytest.raises(SceneError) as e:
-        adhesion.validate(load_scene(None, ["model.kinetic_load=paper"]))
+        load_scene(None, ["model.kinetic_load=paper"]).resolved()
     msg = str(e.value)
     assert "\n" not in msg and "--set model.kinetic_load=paper" in msg
     assert "'paper_shared'" in msg and "'paper_profile'" in msg
     with pytest.raises(SceneError) as e:
-        adhesion.validate(load_scene(None, ["model.kinetic_lod=local"]))
+        load_scene(None, ["model.kinetic_lod=local"]).resolved()
     assert "did you mean 'kinetic_load'" in str(e.value)

@@ -57,15 +57,12 @@ def test_resume_of_a_finished_run_changes_nothing(finished):
     # a later end is not finished: asking for it would go on (checked without running it)
     from dolfinx_leuko.io.adhesion_output import finished as is_finished
     from dolfinx_leuko.io.adhesion_output import read_checkpoint
-    from dolfinx_leuko.runners import adhesion as A
     from dolfinx_leuko.scene import load_scene
 
     st, _ = read_checkpoint(full, MPI.COMM_SELF)
     for sets, done in (([], True), (['time.end="0.05 s"'], False)):
         sc = load_scene(full / "scene_input.toml", sets)
-        tab = A._tables(sc)
-        r = A._resolve(tab, sc.physical())
-        assert (is_finished(full, st, r, MPI.COMM_SELF) is not None) is done, sets
+        assert (is_finished(full, st, sc.resolved(), MPI.COMM_SELF) is not None) is done, sets
 
 
 def test_resumed_plots_are_those_of_the_whole_run(tmp_path, monkeypatch):

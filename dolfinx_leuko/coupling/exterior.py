@@ -156,6 +156,26 @@ def conservative_fluid_force(flow: ExteriorFlow, shell: Shell, nodes: np.ndarray
     difference cell by cell, so that the sum is still exactly the nodal forces (in the current
     configuration) while the dead part of the load stays small.
     """
+    pts, forces = _nodal_fluid_forces(flow, shell.comm)
+    s_nodes, x_nodes = nodes[:, 0], nodes[:, 1:]
+    # the chain runs from the leading foot over the top to the trailing foot: in σ mod 2π it
+    # does not cross the contact (σ = 0), where the outline is cut
+    sig = np.mod(_project_sigma(pts, s_nodes, x_nodes), 2 * np.pi)
+    order = np.argsort(sig)
+    sig, pts, forces = sig[order], pts[order], forces[order]
+    A, Bt, node, weight = _lumped_tiles(sig)
+    Fw = forces[node] * weight[:, None]
+    _spread_over_cells(shell, A, Bt, Fw, force_ratio, over_fields)
+    return forces.sum(axis=0)
+
+
+def _nodal_fluid_forces(flow: ExteriorFlow, comm) -> tuple[np.ndarray, np.ndarray]:
+    """The fluid's nodal forces on the cell, every node on every rank.
+
+    The forces are −(the reactions of the flow residual) at the velocity dofs of the body,
+    summed over the ranks by node coordinate. Returns the node coordinates (n, 2) and the
+    forces (n, 2), in the flow's units.
+    """
     fl = flow.flow
     r = fl.reaction()
     V, _ = fl.W.sub(0).collapse()
@@ -170,20 +190,22 @@ def conservative_fluid_force(flow: ExteriorFlow, shell: Shell, nodes: np.ndarray
         key = tuple(np.round(coords[node], 12))
         local.setdefault(key, np.zeros(2))[comp] = -rl[w]
     r.destroy()
-    parts = shell.comm.allgather(list(local.items()))
+    parts = comm.allgather(list(local.items()))
     merged: dict = {}
     for part in parts:
         for k, f in part:
             merged[k] = merged.get(k, np.zeros(2)) + f
-    pts = np.array(list(merged.keys()))
-    forces = np.array(list(merged.values()))
-    s_nodes, x_nodes = nodes[:, 0], nodes[:, 1:]
-    # the chain runs from the leading foot over the top to the trailing foot: in σ mod 2π it
-    # does not cross the contact (σ = 0), where the outline is cut
-    sig = np.mod(_project_sigma(pts, s_nodes, x_nodes), 2 * np.pi)
-    order = np.argsort(sig)
-    sig, pts, forces = sig[order], pts[order], forces[order]
-    # the chain foot - cut - top - cut - foot alternates vertex, midpoint, vertex, ...
+    return np.array(list(merged.keys())), np.array(list(merged.values()))
+
+
+def _lumped_tiles(sig: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The lumped tiles of a chain of P2 facets whose nodes lie at ``sig`` (sorted).
+
+    The chain foot - cut - top - cut - foot alternates vertex, midpoint, vertex, ...; a facet
+    gives its vertices the arc fractions 1/6 at either end and its midpoint the middle 2/3.
+    Returns per tile its start and end σ, its node (index into ``sig``) and the part of that
+    node's force it carries (a vertex shared by two facets splits by the tile lengths).
+    """
     n = len(sig)
     if n % 2 == 0:
         raise RuntimeError("the cell's boundary nodes do not form a chain of P2 facets")
@@ -196,22 +218,33 @@ def conservative_fluid_force(flow: ExteriorFlow, shell: Shell, nodes: np.ndarray
         tiles.append((b[0], b[1], v0, 1 / 6))
         tiles.append((b[1], b[2], m, 2 / 3))
         tiles.append((b[2], b[3], v1, 1 / 6))
-    # a vertex shared by two facets has two tiles: its force splits by the tile lengths
     share: dict = {}
     for _, _, node, w in tiles:
         share[node] = share.get(node, 0.0) + w
+    A = np.array([t[0] for t in tiles])
+    Bt = np.array([t[1] for t in tiles])
+    node = np.array([t[2] for t in tiles], dtype=np.int64)
+    weight = np.array([t[3] / share[t[2]] for t in tiles])
+    return A, Bt, node, weight
+
+
+def _spread_over_cells(shell: Shell, A: np.ndarray, Bt: np.ndarray, Fw: np.ndarray,
+                       force_ratio: float, over_fields: bool) -> None:
+    """Set the DG0 field ``fluid_force`` (per reference length) from the tiles' forces.
+
+    The tile k spans [A_k, Bt_k] in σ and carries the force ``Fw[k]``; each cell takes the
+    part of each tile it overlaps (periodic in σ), times ``force_ratio``; ``over_fields``:
+    less what the traction fields already put there.
+    """
+    from dolfinx_leuko.geometry.ring import sigma_of
+
     field = shell.fields["fluid_force"]
     Vf = field.function_space
     msh = Vf.mesh
     geo = msh.geometry
     ncells = msh.topology.index_map(1).size_local + msh.topology.index_map(1).num_ghosts
-    from dolfinx_leuko.geometry.ring import sigma_of
-
     lengths = _cell_lengths(shell)
     follower = _cell_traction_integrals(shell) if over_fields else None
-    A = np.array([t[0] for t in tiles])
-    Bt = np.array([t[1] for t in tiles])
-    Fw = np.array([forces[t[2]] * (t[3] / share[t[2]]) for t in tiles])
     width = np.maximum(Bt - A, 1e-300)
     vals = np.zeros((len(field.x.array) // 2, 2))
     for c in range(ncells):
@@ -229,4 +262,3 @@ def conservative_fluid_force(flow: ExteriorFlow, shell: Shell, nodes: np.ndarray
         vals[dof] /= lengths[dof]
     field.x.array[:] = vals.ravel()
     field.x.scatter_forward()
-    return forces.sum(axis=0)

@@ -28,8 +28,10 @@ def _nearest(snapshots, t):
 
 
 def title_of(sim, name: str | None = None) -> str:
-    """The scene and its main parameters: ``name: τ_w = 6 dyn/cm², μ_c = 100 P, L_c0 = 2 µm``
-    (a flow onset: ``τ_w = 1 → 6 dyn/cm²``)."""
+    """The scene and its main parameters, for a figure's title.
+
+    ``name: τ_w = 6 dyn/cm², μ_c = 100 P, L_c0 = 2 µm`` (a flow onset: ``τ_w = 1 → 6 dyn/cm²``).
+    """
     p = sim.p
     r = getattr(sim, "r", None) or {}
     tau = f"{p.wall_shear_stress:g}"
@@ -57,6 +59,15 @@ def _tp_line(ax, tp, label: bool = True) -> None:
                 ha="left", transform=ax.get_xaxis_transform())
 
 
+def _save(fig, path: Path) -> None:
+    """Lay the figure out, write it at 120 dpi and close it."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def plot_all(out: Path, rows: list[dict], snapshots: list, sim,
              title: str | None = None) -> dict:
     """Write shapes.png, history.png and peeling_zone.png.
@@ -70,26 +81,33 @@ def plot_all(out: Path, rows: list[dict], snapshots: list, sim,
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import matplotlib.ticker
 
     drawn: dict[str, list[dict]] = {"shapes.png": [], "peeling_zone.png": [],
                                     "history.png": []}
     if not rows or not snapshots:
         return drawn
     title = title or title_of(sim)
+    times = _times(rows, sim.t_p)
+    drawn["shapes.png"] = _plot_shapes(out / "shapes.png", snapshots, sim, times, title)
+    drawn["history.png"] = _plot_history(out / "history.png", rows, sim.t_p, title)
+    drawn["peeling_zone.png"] = _plot_peeling_zone(out / "peeling_zone.png", snapshots,
+                                                   sim, times, title)
+    return drawn
+
+
+def _plot_shapes(path: Path, snapshots: list, sim, times, title: str) -> list[dict]:
+    """The membrane at each of ``times`` (Fig 4a); returns what each curve drew."""
+    import matplotlib.pyplot as plt
+
     R_um = sim.R * 1e4
-    tp = sim.t_p
-    times = _times(rows, tp)
-    # shapes
+    drawn = []
     fig, ax = plt.subplots(figsize=(6.5, 5.2))
     for (label, t), c in zip(times, COLOURS):
         tt, xs, _ = _nearest(snapshots, t)
         xc = np.vstack([xs, xs[:1]])
         lab = f"{label} = {tt:.3g} s"
         ax.plot(xc[:, 1] * R_um, xc[:, 2] * R_um, color=c, lw=1.0, label=lab)
-        drawn["shapes.png"].append({"label": lab, "t": tt, "x": xc[:, 1] * R_um,
-                                    "y": xc[:, 2] * R_um})
+        drawn.append({"label": lab, "t": tt, "x": xc[:, 1] * R_um, "y": xc[:, 2] * R_um})
     ax.axhline(0.0, color="0.4")
     ax.set_aspect("equal")
     ax.set_xlabel("x along the wall (µm), flow →")
@@ -97,10 +115,16 @@ def plot_all(out: Path, rows: list[dict], snapshots: list, sim,
     plain_ticks(ax)
     ax.legend(fontsize=8, title="the membrane at", title_fontsize=8)
     ax.set_title(title, fontsize=9)
-    fig.tight_layout()
-    fig.savefig(out / "shapes.png", dpi=120)
-    plt.close(fig)
-    # time courses
+    _save(fig, path)
+    return drawn
+
+
+def _plot_history(path: Path, rows: list[dict], tp, title: str) -> list[dict]:
+    """The time courses of L_c, H_c/W_c, δ/L_c and F_s (Fig 9); returns one entry a panel."""
+    import matplotlib.pyplot as plt
+    import matplotlib.ticker
+
+    drawn = []
     t = np.array([r["t_s"] for r in rows])
     fig, axs = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
     axs[0, 0].plot(t, [r["wall_contact_length_um"] for r in rows], "C2--",
@@ -116,7 +140,7 @@ def plot_all(out: Path, rows: list[dict], snapshots: list, sim,
         plain_ticks(a)
         if tp is not None:
             _tp_line(a, tp)
-        drawn["history.png"].append({"label": key, "ylabel": lab, "xlabel": "time t (s)"})
+        drawn.append({"label": key, "ylabel": lab, "xlabel": "time t (s)"})
     axs[0, 0].plot([], [], "C0", label="bonded (N_b ≥ N_bc)")
     if tp is not None:
         axs[0, 0].plot([], [], color="C3", ls=":", label="peeling time t_p")
@@ -125,12 +149,21 @@ def plot_all(out: Path, rows: list[dict], snapshots: list, sim,
         a.set_xlabel("time t (s)")
         a.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(6))
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(out / "history.png", dpi=120)
-    plt.close(fig)
-    # the peeling zone: gap Y/L_b and N_b/N_b0 against x near the trailing edge
+    _save(fig, path)
+    return drawn
+
+
+def _plot_peeling_zone(path: Path, snapshots: list, sim, times, title: str) -> list[dict]:
+    """The gap Y/L_b and N_b/N_b0 against x near the trailing edge P_c (Fig 8).
+
+    Returns what each curve drew (a state without bonds draws none).
+    """
+    import matplotlib.pyplot as plt
+
+    R_um = sim.R * 1e4
     nb0 = sim.data.initial * sim.R**2
     L_b = sim.setup.bond_length
+    drawn = []
     fig, axs = plt.subplots(2, 1, figsize=(7, 6.8), sharex=True)
     for (label, tq), c in zip(times, COLOURS):
         tt, _, (s, N, y, x) = _nearest(snapshots, tq)
@@ -144,8 +177,8 @@ def plot_all(out: Path, rows: list[dict], snapshots: list, sim,
         lab = f"{label} = {tt:.3g} s"
         axs[0].plot((x[near] - x0) * R_um, y[near] / L_b, color=c, label=lab)
         axs[1].semilogy((x[near] - x0) * R_um, np.maximum(N[near] / nb0, 1e-6), color=c)
-        drawn["peeling_zone.png"].append({"label": lab, "t": tt, "x": (x[near] - x0) * R_um,
-                                          "y": y[near] / L_b, "N": N[near] / nb0})
+        drawn.append({"label": lab, "t": tt, "x": (x[near] - x0) * R_um,
+                      "y": y[near] / L_b, "N": N[near] / nb0})
     axs[0].set_ylabel("membrane height Y/L_b (dimensionless)")
     axs[1].set_ylabel("bond density N_b/N_b0 (dimensionless)")
     axs[1].axhline(sim.p.critical_density_ratio, color="0.5", ls=":", lw=0.8,
@@ -157,7 +190,5 @@ def plot_all(out: Path, rows: list[dict], snapshots: list, sim,
         a.grid(alpha=0.3)
     plain_ticks(axs[0])
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(out / "peeling_zone.png", dpi=120)
-    plt.close(fig)
+    _save(fig, path)
     return drawn

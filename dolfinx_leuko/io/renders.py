@@ -263,6 +263,97 @@ def _arrows(pl, inner, n: int, z: float) -> None:
     pl.add_mesh(glyphs, color="#7fd8ff", lighting=False)
 
 
+_TEXT = {"color": "black", "font": "arial"}
+_BAR = dict(vertical=False, height=0.06, width=0.36, position_y=0.07, title_font_size=22,
+            label_font_size=18, n_labels=5, fmt="%.3g", color="black")
+
+
+def _add_exterior(pl, exterior, win: Window, streamlines: int) -> None:
+    """The blood's speed inside the window with its colour bar, and its streamlines.
+
+    ``streamlines`` seeds at the window's upstream edge (decoration: left out if VTK fails
+    to trace them).
+    """
+    import pyvista as pv
+
+    ext = _clip(exterior, win)
+    pl.add_mesh(ext, scalars="speed", cmap="viridis", show_edges=False, lighting=False,
+                clim=[0.0, float(ext["speed"].max())],
+                scalar_bar_args={**_BAR, "title": "blood |u| (µm/s)",
+                                 "position_x": 0.08, "fmt": "%.0f"})
+    if not streamlines:
+        return
+    h = win.y1 - win.y0
+    seeds = np.column_stack([np.full(streamlines, win.x0 + 0.01 * h),
+                             np.linspace(0.04, 0.97, streamlines) * h + win.y0,
+                             np.zeros(streamlines)])
+    try:
+        sl = ext.streamlines_from_source(
+            pv.PolyData(seeds), vectors="u", surface_streamlines=True,
+            integration_direction="forward", max_time=8.0 * (win.x1 - win.x0),
+            initial_step_length=0.2, step_unit="cl")
+        if sl.n_points:
+            pl.add_mesh(sl, color="white", line_width=1.2, opacity=0.7,
+                        show_scalar_bar=False)
+    except Exception:  # streamlines are decoration
+        pass
+
+
+def _add_interior(pl, interior, outline: np.ndarray, win: Window, arrows: int,
+                  size: tuple[int, int]) -> None:
+    """The cytoplasm's speed with its colour bar and ``arrows`` across the cell.
+
+    Without an interior flow: the cell in grey and a note saying so.
+    """
+    import pyvista as pv
+
+    if interior is None:
+        cell = pv.PolyData(np.column_stack([outline, np.zeros(len(outline))]),
+                           faces=np.concatenate([[len(outline)], np.arange(len(outline))]))
+        pl.add_mesh(cell.triangulate(), color="#d9d9d9", lighting=False)
+        pl.add_text("no cytoplasmic flow at this instant", position=(0.58 * size[0], 22),
+                    font_size=12, **_TEXT)
+        return
+    inner = _clip(interior, win)
+    inner.points[:, 2] += 1e-3 * (win.y1 - win.y0)  # above the blood where they touch
+    if arrows:
+        try:
+            _arrows(pl, inner, arrows, z=3e-3 * (win.y1 - win.y0))
+        except Exception:  # arrows are decoration
+            pass
+    pl.add_mesh(inner, scalars="speed", cmap="inferno", show_edges=False, lighting=False,
+                clim=[0.0, float(inner["speed"].max())],
+                scalar_bar_args={**_BAR, "title": "cytoplasm |u| (µm/s)",
+                                 "position_x": 0.56})
+
+
+def _add_outline_and_wall(pl, outline: np.ndarray, win: Window) -> None:
+    """The membrane as a closed black line and the wall y = 0, above the flows."""
+    import pyvista as pv
+
+    ring = np.vstack([outline, outline[:1]])
+    zl = 6e-3 * (win.y1 - win.y0)  # lines above the cytoplasm and its arrows
+    pl.add_mesh(pv.lines_from_points(np.column_stack([ring, np.full(len(ring), zl)])),
+                color="black", line_width=3)
+    pl.add_mesh(pv.Line((win.x0, 0.0, zl), (win.x1, 0.0, zl)), color="#4d4d4d",
+                line_width=5)
+
+
+def _set_camera(pl, win: Window, size: tuple[int, int]) -> None:
+    """A parallel projection onto the x-y plane that shows the window.
+
+    The view leaves room below the window for the colour bars and the x label.
+    """
+    pl.view_xy()
+    pl.enable_parallel_projection()
+    cx, cy = 0.5 * (win.x0 + win.x1), 0.5 * (win.y0 + win.y1)
+    pl.camera.focal_point = (cx, cy - 0.14 * (win.y1 - win.y0), 0.0)
+    pl.camera.position = (cx, cy - 0.14 * (win.y1 - win.y0), 100.0)
+    pl.camera.up = (0.0, 1.0, 0.0)
+    pl.camera.parallel_scale = 0.5 * max(win.y1 - win.y0,
+                                         (win.x1 - win.x0) * size[1] / size[0]) * 1.42
+
+
 def render(path: Path, exterior, interior, outline: np.ndarray, title: str,
            window: Window | None = None, streamlines: int = 14, arrows: int = 9,
            size: tuple[int, int] = (1600, 1000)) -> Path:
@@ -280,67 +371,16 @@ def render(path: Path, exterior, interior, outline: np.ndarray, title: str,
     path = Path(path)
     outline = np.asarray(outline, dtype=float)
     win = window or Window.around(outline, margin=1.5 * np.ptp(outline[:, 1]) / 2)
-    text = {"color": "black", "font": "arial"}
-    bar = dict(vertical=False, height=0.06, width=0.36, position_y=0.07, title_font_size=22,
-               label_font_size=18, n_labels=5, fmt="%.3g", color="black")
     pl = pv.Plotter(off_screen=True, window_size=list(size))
     try:
         pl.set_background("white")
         if exterior is not None:
-            ext = _clip(exterior, win)
-            pl.add_mesh(ext, scalars="speed", cmap="viridis", show_edges=False, lighting=False,
-                        clim=[0.0, float(ext["speed"].max())],
-                        scalar_bar_args={**bar, "title": "blood |u| (µm/s)",
-                                         "position_x": 0.08, "fmt": "%.0f"})
-            if streamlines:
-                h = win.y1 - win.y0
-                seeds = np.column_stack([np.full(streamlines, win.x0 + 0.01 * h),
-                                         np.linspace(0.04, 0.97, streamlines) * h + win.y0,
-                                         np.zeros(streamlines)])
-                try:
-                    sl = ext.streamlines_from_source(
-                        pv.PolyData(seeds), vectors="u", surface_streamlines=True,
-                        integration_direction="forward", max_time=8.0 * (win.x1 - win.x0),
-                        initial_step_length=0.2, step_unit="cl")
-                    if sl.n_points:
-                        pl.add_mesh(sl, color="white", line_width=1.2, opacity=0.7,
-                                    show_scalar_bar=False)
-                except Exception:  # streamlines are decoration
-                    pass
-        if interior is not None:
-            inner = _clip(interior, win)
-            inner.points[:, 2] += 1e-3 * (win.y1 - win.y0)  # above the blood where they touch
-            if arrows:
-                try:
-                    _arrows(pl, inner, arrows, z=3e-3 * (win.y1 - win.y0))
-                except Exception:  # arrows are decoration
-                    pass
-            pl.add_mesh(inner, scalars="speed", cmap="inferno", show_edges=False, lighting=False,
-                        clim=[0.0, float(inner["speed"].max())],
-                        scalar_bar_args={**bar, "title": "cytoplasm |u| (µm/s)",
-                                         "position_x": 0.56})
-        else:
-            cell = pv.PolyData(np.column_stack([outline, np.zeros(len(outline))]),
-                               faces=np.concatenate([[len(outline)], np.arange(len(outline))]))
-            pl.add_mesh(cell.triangulate(), color="#d9d9d9", lighting=False)
-            pl.add_text("no cytoplasmic flow at this instant", position=(0.58 * size[0], 22),
-                        font_size=12, **text)
-        ring = np.vstack([outline, outline[:1]])
-        zl = 6e-3 * (win.y1 - win.y0)  # lines above the cytoplasm and its arrows
-        pl.add_mesh(pv.lines_from_points(np.column_stack([ring, np.full(len(ring), zl)])),
-                    color="black", line_width=3)
-        pl.add_mesh(pv.Line((win.x0, 0.0, zl), (win.x1, 0.0, zl)), color="#4d4d4d",
-                    line_width=5)
-        pl.add_text(title, position="upper_edge", font_size=14, **text)
+            _add_exterior(pl, exterior, win, streamlines)
+        _add_interior(pl, interior, outline, win, arrows, size)
+        _add_outline_and_wall(pl, outline, win)
+        pl.add_text(title, position="upper_edge", font_size=14, **_TEXT)
         _axes(pl, win)
-        pl.view_xy()
-        pl.enable_parallel_projection()
-        cx, cy = 0.5 * (win.x0 + win.x1), 0.5 * (win.y0 + win.y1)
-        pl.camera.focal_point = (cx, cy - 0.14 * (win.y1 - win.y0), 0.0)
-        pl.camera.position = (cx, cy - 0.14 * (win.y1 - win.y0), 100.0)
-        pl.camera.up = (0.0, 1.0, 0.0)
-        pl.camera.parallel_scale = 0.5 * max(win.y1 - win.y0,
-                                             (win.x1 - win.x0) * size[1] / size[0]) * 1.42
+        _set_camera(pl, win, size)
         path.parent.mkdir(parents=True, exist_ok=True)
         pl.screenshot(str(path))
     finally:

@@ -60,11 +60,15 @@ class PeelingZone:
         return (sigma >= self.sigma_start - 1e-12) & (sigma <= self.sigma_end + 1e-12)
 
 
-def _integral(s, f, a, b, g=None):
-    """∫_a^b f dσ, or ∫_a^b f g dσ, of piecewise-linear f, g on the points s (exact).
+def piecewise_linear_integral(s: np.ndarray, f: np.ndarray, a: float, b: float,
+                              g: np.ndarray | None = None) -> float:
+    """∫_a^b f dσ, or ∫_a^b f g dσ, of f, g piecewise linear on the points s (exact).
 
-    s sorted, a ≤ b inside [s_0, s_end]; per interval of length h with end values f_i, g_i
-    the product integrates to h (2 f_0 g_0 + f_0 g_1 + f_1 g_0 + 2 f_1 g_1)/6.
+    s sorted, a ≤ b inside [s_0, s_end] (0 if b ≤ a); the points of s between a and b and
+    the ends a, b (f, g interpolated there) split [a, b] into intervals of length h with end
+    values f_0, f_1 and g_0, g_1, on which
+
+        ∫ f dσ = h (f_0 + f_1)/2,    ∫ f g dσ = h (2 f_0 g_0 + f_0 g_1 + f_1 g_0 + 2 f_1 g_1)/6.
     """
     if b <= a:
         return 0.0
@@ -83,7 +87,10 @@ def peeling_zone(s: np.ndarray, x: np.ndarray, xi: np.ndarray, N: np.ndarray,
     """δ of a profile (σ sorted, one entry per material point); None if nothing is bonded.
 
     Args:
-        s: σ; x: current x of the membrane; xi: bond stretch; N: bond density;
+        s: σ.
+        x: current x of the membrane.
+        xi: bond stretch.
+        N: bond density.
         bonded: the bonded contact (a contiguous run of points).
         fraction: instead of the zero of ξ, δ as this fraction of the contact length L_c
             (a sensitivity study of the rule; the paper gives δ/L_c ≈ 2-4 %, Fig 9a).
@@ -92,23 +99,16 @@ def peeling_zone(s: np.ndarray, x: np.ndarray, xi: np.ndarray, N: np.ndarray,
     if not len(idx):
         return None
     k0, k1 = int(idx[0]), int(idx[-1])
-    end = float(s[k1])
     if fraction is not None:
         target = x[k0] + fraction * (x[k1] - x[k0])
         xs = np.maximum.accumulate(x[k0:k1 + 1])  # x increases along the contact
         end = float(np.interp(target, xs, s[k0:k1 + 1]))
-    elif xi[k0] <= 0:
-        end = float(s[k0])
     else:
-        for k in range(k0 + 1, k1 + 1):
-            if xi[k] <= 0:
-                t = xi[k - 1] / (xi[k - 1] - xi[k])
-                end = float(s[k - 1] + t * (s[k] - s[k - 1]))
-                break
+        end = _first_fall(s, xi, k0, k1)
     start = float(s[k0])
     xa, xb = float(x[k0]), float(np.interp(end, s, x))
-    n = _integral(s, N, start, end)
-    centre = _integral(s, N, start, end, x) / n if n > 0 else xa
+    n = piecewise_linear_integral(s, N, start, end)
+    centre = piecewise_linear_integral(s, N, start, end, x) / n if n > 0 else xa
     return PeelingZone(k0, start, end, xa, xb, n, centre)
 
 
@@ -126,7 +126,7 @@ def balance_load(drag: float, torque: float, pivot_x: float, zone: PeelingZone,
 
 
 def centroid_x(xy: np.ndarray) -> float:
-    """x of the centroid of a closed polygon (rows of x, y)."""
+    """The x of the centroid of a closed polygon (rows of x, y)."""
     x, y = xy[:, 0], xy[:, 1]
     x1, y1 = np.roll(x, -1), np.roll(y, -1)
     c = x * y1 - x1 * y
@@ -157,8 +157,10 @@ def contact_run(s: np.ndarray, bonded: np.ndarray) -> np.ndarray:
 
 
 def _first_fall(s: np.ndarray, f: np.ndarray, k0: int, k1: int) -> float:
-    """σ of the first fall of f through 0 inward from k0 (linear between points; σ_k1 if
-    none, σ_k0 if f ≤ 0 there)."""
+    """σ of the first fall of f through 0 inward from k0 (f linear between the points).
+
+    σ_k1 if f does not fall, σ_k0 if f ≤ 0 there.
+    """
     if f[k0] <= 0:
         return float(s[k0])
     for k in range(k0 + 1, k1 + 1):

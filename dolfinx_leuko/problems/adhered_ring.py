@@ -20,7 +20,7 @@ import numpy as np
 
 from dolfinx_leuko.geometry.ring import RingSizes, ring_mesh
 from dolfinx_leuko.problems.shell import Shell, ShellMaterial
-from dolfinx_leuko.solvers import SolverError
+from dolfinx_leuko.stepping import Continuation
 
 
 @dataclass
@@ -111,8 +111,9 @@ def solve_adhered_ring(comm, material: ShellMaterial, area: float, setup: Adhesi
                        context: str = "adhered ring") -> Shell:
     """Build the ring, translate it onto the wall and ramp the bonds to full stiffness.
 
-    A failed continuation step is cut in half (in log of the stiffness) up to 12 times;
-    SolverError otherwise, with the history.
+    A failed continuation step is cut in half (in log of the stiffness) up to 12 times per
+    stage of ``ramp`` (:class:`~dolfinx_leuko.stepping.Continuation`); StepError otherwise,
+    with the history.
     """
     ring = ring_mesh(comm, setup.sizes())
     shell = Shell(ring, material, area=area, rigid=False, prefix="adhered_")
@@ -131,23 +132,14 @@ def solve_adhered_ring(comm, material: ShellMaterial, area: float, setup: Adhesi
     lift = lam + setup.bond_length
     shell.w[0].interpolate(lambda x: np.vstack([(lam - 1.0) * x[0],
                                                 (lam - 1.0) * x[1] + lift]))
-    done = 0.0
+
+    def bonds_at(fraction):
+        bond_zone_fields(shell, setup, fraction, setup.anchor_stretch)
+        return shell.solve(context=f"{context}, bonds at {fraction:.3g} of full", max_it=40)
+
+    stiffening = Continuation(floor=1e-9, max_cuts=12, context=context)
     for target in ramp:
-        step = target
-        cuts = 0
-        while done < target:
-            snap = shell.snapshot()
-            bond_zone_fields(shell, setup, step, setup.anchor_stretch)
-            try:
-                shell.solve(context=f"{context}, bonds at {step:.3g} of full", max_it=40)
-                done = step
-                step = target
-            except SolverError:
-                shell.restore(snap)
-                cuts += 1
-                if cuts > 12:
-                    raise
-                step = math.sqrt(max(done, 1e-9) * step)
+        stiffening.reach(shell, bonds_at, target, where=f"to bonds at {target:.3g} of full")
     # then the load, in steps
     for f in (0.25, 0.5, 0.75, 1.0):
         c["body"].value[:] = np.asarray(setup.body_load) * f

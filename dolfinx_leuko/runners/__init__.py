@@ -1,7 +1,8 @@
 """Scene kinds: each a short composition of problems, read top to bottom like the paper.
 
-``RUNNERS`` maps a kind to the module that runs it; a kind not listed is not available in this
-version and is refused with a clear message.
+``RUNNERS`` maps a kind to the module that runs it (from the one list of kinds,
+:data:`dolfinx_leuko.schema.KINDS`); a kind not listed is not available in this version and is
+refused with a clear message.
 """
 
 from __future__ import annotations
@@ -10,13 +11,9 @@ import importlib
 from pathlib import Path
 
 from dolfinx_leuko.scene import Scene, SceneError
+from dolfinx_leuko.schema import KINDS
 
-RUNNERS: dict[str, str] = {
-    "drag": "dolfinx_leuko.runners.drag",
-    "peel": "dolfinx_leuko.runners.peel",
-    "equilibrium": "dolfinx_leuko.runners.equilibrium",
-    "adhesion": "dolfinx_leuko.runners.adhesion",
-}
+RUNNERS: dict[str, str] = {name: kind.runner for name, kind in KINDS.items()}
 
 
 def describe(kind: str) -> str:
@@ -25,11 +22,17 @@ def describe(kind: str) -> str:
 
 
 def validate(scene: Scene) -> dict:
-    """Check the kind's own tables (``--dry-run``); returns them resolved (defaults in)."""
+    """Check the kind's own tables (``--dry-run``); returns them resolved by table.
+
+    In CGS, the defaults filled in, after the kind's own checks (drag: the outline is built).
+    """
     if scene.kind not in RUNNERS:
         return {}
     module = importlib.import_module(RUNNERS[scene.kind])
-    return module.validate(scene) if hasattr(module, "validate") else {}
+    cfg = scene.resolved()
+    if hasattr(module, "check"):
+        module.check(scene, cfg)
+    return cfg.tables()
 
 
 def run(scene: Scene, out: Path, comm, resume: Path | None = None) -> dict:

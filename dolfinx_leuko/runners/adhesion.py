@@ -52,7 +52,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
 
 from dolfinx_leuko.closure import FluidResultant, KineticLoad, ModelOptions
 from dolfinx_leuko.continuation import ramp_fluid_load
@@ -68,14 +67,16 @@ from dolfinx_leuko.io import adhesion_output as out_io
 from dolfinx_leuko.io.progress import RunProgress
 from dolfinx_leuko.io.tables import provenance, write_json, write_resolved
 from dolfinx_leuko.log import logger
-from dolfinx_leuko.params import ParameterError, quantity
 from dolfinx_leuko.physics.peeling_zone import centroid_x
 from dolfinx_leuko.problems.bond_state import BondState, KineticsData, crossing_time
 from dolfinx_leuko.problems.interior_operator import InteriorOperator
 from dolfinx_leuko.runners.adhesion_diagnostics import diagnostics, wall_contact_length  # noqa: F401
 from dolfinx_leuko.runners.equilibrium import solve_equilibrium
-from dolfinx_leuko.scene import Scene, SceneError, describe_error
+from dolfinx_leuko.scaling import Scaling
+from dolfinx_leuko.scene import Scene, SceneError
+from dolfinx_leuko.schema import as_given
 from dolfinx_leuko.solvers import SolverError
+from dolfinx_leuko.stepping import Arrays, Composite, StepController
 
 # Newton's absolute tolerance on the shell's nodal forces (units B/R_c²: the drag on the
 # cell is ~1 in these units). The coupled term's large entries (D/Δt) set a round-off floor
@@ -85,106 +86,22 @@ NEWTON_ATOL = 1e-9
 PRELOAD = 1e-3
 
 
-class AdhesionTables(BaseModel):
-    """The ``[shape]``, ``[mesh]``, ``[time]``, ``[solver]``, ``[output]`` entries."""
-
-    model_config = ConfigDict(extra="forbid")
-    contact_length: float | str | None = None
-    level: int = Field(0, ge=0, le=6)
-    edge: float | str = "20 nm"
-    h_cut: float | str = "0.1 um"
-    interior_size: float | str = "0.6 um"
-    interior_fine: float | str = "160 nm"
-    interior_tol: float | str = "10 nm"
-    margin: float | str = "1 um"
-    end: float | str | None = None
-    limit: float | str | None = None
-    onset_from: float | str | None = None
-    after_peeling: float | str = "1 s"
-    first_step: float | str = "1e-3 s"
-    min_step: float | str = "1e-6 s"
-    max_step: float | str = "0.2 s"
-    max_change: float = 0.02
-    max_log_change: float = 0.1
-    shape_tol: float | str = "20 nm"
-    flow_tol: float | str = "20 nm"
-    fields_every: float | str = "1 s"
-    checkpoint_every: int = Field(10, ge=1)
-    tol: float = 1e-8
-    relax: float = 0.7
-    rate_law: str = "dembo"
-    max_steps: int = Field(5000, ge=1)
-
-
-def _resolve(tab: AdhesionTables, p) -> dict:
-    """Lengths in cm and times in s, range-checked (SceneError naming the key)."""
-    try:
-        lc = tab.contact_length if tab.contact_length is not None else p.initial_contact_length
-        r = {"contact_length": quantity("shape.contact_length", lc, "cm", 2e-5,
-                                        1.8 * p.cell_radius),
-             "edge": quantity("mesh.edge", tab.edge, "cm", 1e-7, 1e-5),
-             "h_cut": quantity("mesh.h_cut", tab.h_cut, "cm", 2 * p.bond_length,
-                               0.1 * p.cell_radius),
-             "interior_size": quantity("mesh.interior_size", tab.interior_size, "cm",
-                                       0.02 * p.cell_radius, 0.5 * p.cell_radius),
-             "interior_fine": quantity("mesh.interior_fine", tab.interior_fine, "cm", 1e-7,
-                                       0.5 * p.cell_radius),
-             "interior_tol": quantity("mesh.interior_tol", tab.interior_tol, "cm", 0.0,
-                                      0.1 * p.cell_radius),
-             "margin": quantity("mesh.margin", tab.margin, "cm", 0.0, 2 * p.cell_radius),
-             "end": None if tab.end is None else quantity("time.end", tab.end, "s", 1e-6, 1e5),
-             "limit": None if tab.limit is None else quantity("time.limit", tab.limit, "s",
-                                                              1e-6, 1e5),
-             "onset_from": None if tab.onset_from is None else quantity(
-                 "time.onset_from", tab.onset_from, "dyn/cm**2", 1e-3, 100.0),
-             "after_peeling": quantity("time.after_peeling", tab.after_peeling, "s", 0.0, 1e5),
-             "first_step": quantity("time.first_step", tab.first_step, "s", 1e-9, 10.0),
-             "min_step": quantity("time.min_step", tab.min_step, "s", 1e-12, 1.0),
-             "max_step": quantity("time.max_step", tab.max_step, "s", 1e-8, 1e3),
-             "shape_tol": quantity("time.shape_tol", tab.shape_tol, "cm", 1e-8,
-                                   0.1 * p.cell_radius),
-             "flow_tol": quantity("time.flow_tol", tab.flow_tol, "cm", 1e-9,
-                                  0.1 * p.cell_radius),
-             "fields_every": quantity("time.fields_every", tab.fields_every, "s", 1e-6, 1e5)}
-    except ParameterError as e:
-        raise SceneError(str(e)) from None
-    if not 0.0 < tab.max_change <= 0.5:
-        raise SceneError(f"time.max_change = {tab.max_change:g} must be in (0, 0.5]")
-    if tab.checkpoint_every < 1:
-        raise SceneError(f"output.checkpoint_every = {tab.checkpoint_every} must be >= 1")
-    return r
-
-
-def validate(scene: Scene) -> dict:
-    """The adhesion tables resolved and range-checked."""
-    tab = _tables(scene)
-    _resolve(tab, scene.physical())
-    return {**tab.model_dump(), "model": model_options(scene).model_dump()}
-
-
-def model_options(scene: Scene) -> ModelOptions:
-    """The ``[model]`` table (SceneError naming the key)."""
-    try:
-        return ModelOptions.model_validate(scene.model)
-    except Exception as e:
-        raise SceneError(describe_error(e, scene.source)) from None
-
-
-def _tables(scene: Scene) -> AdhesionTables:
-    try:
-        return AdhesionTables.model_validate({**scene.shape, **scene.mesh, **scene.time,
-                                              **scene.solver, **scene.output})
-    except Exception as e:
-        raise SceneError(describe_error(e, scene.source)) from None
+def _log_cut(dt: float, err: SolverError) -> None:
+    logger.debug(f"step cut (dt = {dt:.3g} s): {str(err)[:400]}")
 
 
 class Adhesion:
     """The coupled transient problem: state, one step, diagnostics, checkpoints."""
 
-    def __init__(self, comm, p, tab: AdhesionTables, r: dict, log=print,
-                 model: ModelOptions | None = None):
-        self.comm, self.p, self.tab, self.r = comm, p, tab, r
-        self.model = model if model is not None else ModelOptions()
+    def __init__(self, comm, p, cfg, log=print, model: ModelOptions | None = None):
+        """The t0 state of the scene.
+
+        ``cfg``: the scene's tables resolved (:func:`dolfinx_leuko.schema.resolve`, CGS);
+        ``model``: the closures (default ``cfg.model``).
+        """
+        self.comm, self.p, self.cfg = comm, p, cfg
+        self.r = cfg  # read as a dict by io.adhesion_plots.title_of
+        self.model = model if model is not None else cfg.model
         circle = self.model.start == "circle"
         R, B = p.cell_radius, p.bending_stiffness
         self.R, self.B, self.w = R, B, p.ring_width
@@ -192,41 +109,47 @@ class Adhesion:
         self.log = log
         t0 = time.perf_counter()
         # the wall shear stress of the t0 equilibrium: τ_w, or τ_w0 for a flow onset
-        self.tau = p.wall_shear_stress if r["onset_from"] is None else r["onset_from"]
-        if circle and r["onset_from"] is not None:
+        self.tau = p.wall_shear_stress if cfg.onset_from is None else cfg.onset_from
+        if circle and cfg.onset_from is not None:
             raise SceneError("model.start = 'circle' applies the flow at t0 = 0+; it cannot be "
                              "combined with time.onset_from")
-        eq = solve_equilibrium(comm, p.replace(wall_shear_stress=self.tau), r["contact_length"],
-                               tab.level, r["edge"], r["h_cut"], tab.tol, tab.relax, 60,
-                               margin=r["margin"], apply_flow=not circle)
+        eq = solve_equilibrium(comm, p.replace(wall_shear_stress=self.tau), cfg.contact_length,
+                               cfg.level, cfg.edge, cfg.h_cut, cfg.tol, cfg.relax, 60,
+                               margin=cfg.margin, apply_flow=not circle)
         self.flow_started = not circle  # the circle start applies the flow at t0 = 0+
         self.t0_seconds = time.perf_counter() - t0
         self.shell, self.setup, self.flow = eq["shell"], eq["setup"], eq["flow"]
         self.flow_result = eq["flow_result"]
-        self.hc = r["h_cut"] / R
+        self.hc = cfg.h_cut / R
         self.stress_ratio = eq["stress_ratio"]
-        self.data = KineticsData.from_parameters(p, tab.rate_law)
+        self.data = KineticsData.from_parameters(p, cfg.rate_law)
         self.bonds = BondState(self.shell, self.data, R, self.setup.bond_length,
                                reach=self.setup.bond_length)
         # the load the kinetics see (also used for the balance angle of every closure)
         self.kinetic_load = KineticLoad(self.model, p.bond_stiffness, self.w, R)
         if not self.model.is_default:
             self.bonds.kinetic_load = self.kinetic_load
-        self.interior = InteriorOperator(size=r["interior_size"] / R,
-                                         fine=r["interior_fine"] / R)
-        self.coupling = ViscousCoupling(self.shell, self.interior, tol=r["interior_tol"] / R)
+        self.interior = InteriorOperator(size=cfg.interior_size / R, fine=cfg.interior_fine / R)
+        self.coupling = ViscousCoupling(self.shell, self.interior, tol=cfg.interior_tol / R)
         # the cytoplasm's viscous traction in the shell's balance, or none at all with the
         # paper's rigid rotation about O (a rigid motion exerts no viscous traction)
         self.shell.coupling = None if self.model.interior_flow == "paper_rotation" \
             else self.coupling
         self.x_flow = self._shape()
         self.t = 0.0
-        self.dt = r["first_step"]
+        # Δt: at most 1.5× a step and max_step; a failed step is retried at Δt/4, at most 12
+        # times and down to 1e-9 s (the motion-based growth is in :meth:`advance`)
+        self.stepper = StepController(dt=cfg.first_step, cut=0.25, growth=1.5,
+                                      min_step=0.25e-9, max_step=cfg.max_step, max_cuts=12,
+                                      context="adhesion",
+                                      on_cut=_log_cut if comm.rank == 0 else None)
+        self._state = Composite(self.shell, Arrays(self.bonds.N, self.bonds.anchor))
+        self.scaling = Scaling.from_parameters(p)
         self.step = 0
         self.exterior_solves = 1
         self.t_p = None
         # time.end, or t_p + after_peeling once known; never beyond time.limit
-        self.end: float | None = r["end"] if r["end"] is not None else r["limit"]
+        self.end: float | None = cfg.end if cfg.end is not None else cfg.limit
         self.end_from_tp = False
         self.detached = None
         self.interrupted: str | None = None  # the signal that stopped the run
@@ -236,6 +159,15 @@ class Adhesion:
                        "exterior": 0.0, "bonds": 0.0, "diagnostics": 0.0, "output": 0.0}
 
     # -- state ------------------------------------------------------------------------------
+    @property
+    def dt(self) -> float:
+        """The last time step (s); the next grows from it (:attr:`stepper`)."""
+        return self.stepper.dt
+
+    @dt.setter
+    def dt(self, value: float) -> None:
+        self.stepper.dt = value
+
     def _shape(self) -> np.ndarray:
         return self.shell.shape_everywhere()[:, 1:]
 
@@ -299,102 +231,94 @@ class Adhesion:
             shell.coupling = coupling
 
     def _solve_step(self, context: str, ramp: bool):
-        """The shell and cytoplasm over the step: one Newton solve, or with ``ramp`` the fluid
-        load ramped in by continuation within the step (:func:`ramp_fluid_load`, at most 8
-        cuts), as when the flow is applied to the bonded circle. The last solve is the step
-        under the full load either way.
+        """The shell and cytoplasm over the step: one Newton solve, or the load ramped in.
+
+        With ``ramp`` the fluid load is ramped in by continuation within the step
+        (:func:`ramp_fluid_load`, at most 8 cuts), as when the flow is applied to the bonded
+        circle. The last solve is the step under the full load either way.
         """
         shell = self.shell
         if not ramp:
             return shell.solve(context=context, max_it=25, atol=NEWTON_ATOL)
         return ramp_fluid_load(shell, lambda f: shell.solve(
-            context=f"{context}, flow ramp {f:.3g}", max_it=25, atol=NEWTON_ATOL), max_cuts=8)
+            context=f"{context}, flow ramp {f:.3g}", max_it=25, atol=NEWTON_ATOL), max_cuts=8,
+            context=context)
 
     def advance(self, ramp: bool = False) -> dict:
         """One accepted step (Δt cut on failure); returns the step's solver info.
 
         ``ramp``: the fluid load ramped in within the step (:meth:`_solve_step`).
         """
-        bonds, shell = self.bonds, self.shell
-        tab, r = self.tab, self.r
+        bonds, cfg, stepper = self.bonds, self.cfg, self.stepper
         if self.N_edge_prev is None:
             self.N_edge_prev = self.edge_density()
         self.kinetic_load.fluid = self.fluid_resultant()
-        dt = bonds.max_step(min(r["max_step"], 1.5 * self.dt), tab.max_change,
-                            tab.max_log_change)
+        dt = bonds.max_step(stepper.proposal(), cfg.max_change, cfg.max_log_change)
         if self.end is not None:
             dt = min(dt, self.end - self.t)
         # bonds whose rates exceed 1/min_step (a bond stretched far beyond its rest length)
         # break within one step of min_step: the exact kinetics step takes that in one go
-        dt = max(dt, min(r["min_step"], self.dt))
-        cuts = 0
-        reasons = []
-        while True:
-            snap, N_old = shell.snapshot(), bonds.N.x.array.copy()
-            anchors = bonds.anchor.x.array.copy()
-            x_old = self._shape()
-            c0 = time.perf_counter()
-            info = self.coupling.begin_step(dt / self.tstar)
-            c1 = time.perf_counter()
-            bonds.advance(dt)
-            bonds.form_under_membrane(N_old)
-            c2 = time.perf_counter()
-            try:
-                res = self._solve_step(f"adhesion step {self.step + 1}, t = "
-                                       f"{self.t + dt:.6g} s, dt = {dt:.3g} s", ramp)
-                x_new = self._shape()
-                move = float(np.abs(x_new - x_old).max())
-                # (not on the step that applies the flow to the circle: the cell jumps there
-                # rigidly, unresisted by the cytoplasm, until its bonds tilt)
-                if not ramp and move > 2.0 * r["shape_tol"] / self.R and dt > 1e-9:
-                    raise SolverError(f"membrane moved {move * self.R * 1e7:.3g} nm in the "
-                                      f"step (limit {2 * r['shape_tol'] * 1e7:.3g} nm)")
-            except SolverError as err:
-                reasons.append(str(err)[:160])
-                if self.comm.rank == 0:
-                    logger.debug(f"step cut (dt = {dt:.3g} s): {str(err)[:400]}")
-                shell.restore(snap)
-                bonds.N.x.array[:] = N_old
-                bonds.anchor.x.array[:] = anchors
-                cuts += 1
-                self.timing["shell"] += time.perf_counter() - c2
-                if cuts > 12 or dt < 1e-9:
-                    raise SolverError(f"no step found from t = {self.t:.6g} s after {cuts} "
-                                      f"cuts of the time step: {err}",
-                                      history=getattr(err, "history", []),
-                                      context="adhesion") from None
-                dt *= 0.25
-                continue
-            c3 = time.perf_counter()
-            self.timing["interior"] += c1 - c0
-            self.timing["bonds"] += c2 - c1
-            self.timing["shell"] += c3 - c2
-            break
+        dt = max(dt, min(cfg.min_step, stepper.dt))
+        self._N_old, self._x_old = bonds.N.x.array.copy(), self._shape()
+        res, info, x_new, move = stepper.attempt(
+            self._state, lambda dt: self._try_step(dt, ramp), dt,
+            where=f"from t = {self.t:.6g} s (step {self.step + 1})")
+        dt = stepper.dt
         self.t += dt
         self.step += 1
         # the next step: grow, but keep the membrane's motion per step near shape_tol
-        self.dt = dt * min(1.5, max(0.25, r["shape_tol"] / self.R / max(move, 1e-300)))
+        stepper.retarget(cfg.shape_tol / self.R / max(move, 1e-300))
         # t_p: N_b at the trailing end of the t0 zone crosses N_bc
         Ne = self.edge_density()
         if self.t_p is None:
             self.t_p = crossing_time(self.t, dt, self.N_edge_prev, Ne, bonds.N_c)
         self.N_edge_prev = Ne
         self.x_new = x_new
-        return {"dt": dt, "newton": res.iterations, "cuts": cuts, "move": move,
-                "cut_reasons": reasons, **info}
+        return {"dt": dt, "newton": res.iterations, "cuts": stepper.cuts, "move": move,
+                "cut_reasons": stepper.reasons, **info}
+
+    def _try_step(self, dt: float, ramp: bool) -> tuple:
+        """The step ``dt`` from the state at its start: the interior, the bonds, the shell.
+
+        A membrane that moved more than twice ``shape_tol`` fails the step (SolverError).
+        Returns the solve's result, the interior's info, the new shape and its motion.
+        """
+        c0 = time.perf_counter()
+        info = self.coupling.begin_step(dt / self.tstar)
+        c1 = time.perf_counter()
+        self.bonds.advance(dt)
+        self.bonds.form_under_membrane(self._N_old)
+        c2 = time.perf_counter()
+        try:
+            res = self._solve_step(f"adhesion step {self.step + 1}, t = "
+                                   f"{self.t + dt:.6g} s, dt = {dt:.3g} s", ramp)
+            x_new = self._shape()
+            move = float(np.abs(x_new - self._x_old).max())
+            # (not on the step that applies the flow to the circle: the cell jumps there
+            # rigidly, unresisted by the cytoplasm, until its bonds tilt)
+            tol = self.cfg.shape_tol
+            if not ramp and move > 2.0 * tol / self.R and dt > 1e-9:
+                raise SolverError(f"membrane moved {move * self.R * 1e7:.3g} nm in the "
+                                  f"step (limit {2 * tol * 1e7:.3g} nm)")
+        finally:
+            self.timing["shell"] += time.perf_counter() - c2
+        self.timing["interior"] += c1 - c0
+        self.timing["bonds"] += c2 - c1
+        return res, info, x_new, move
 
     def fluid_resultant(self) -> FluidResultant:
         """F_s (dyn), T_z about O (dyn·cm) of the flow acting now, and x_O (units R_c)."""
-        fr, tau, R, w = self.flow_result, self.tau, self.R, self.w
-        return FluidResultant(fr.fx * tau * R * w, fr.tz * tau * R**2 * w,
+        fr, sc = self.flow_result, self.scaling.with_flow_stress(self.tau)
+        return FluidResultant(sc.flow_force(fr.fx), sc.flow_torque(fr.tz),
                               centroid_x(self._shape()))
 
     def start_flow(self) -> None:
-        """The flow at t0+: applied to the bonded circle (``model.start = 'circle'``), or
-        stepped from τ_w0 to τ_w (a flow onset, ``time.onset_from``).
+        """The flow at t0+, on the bonded circle or stepped from τ_w0 to τ_w.
 
-        Stokes traction is linear in τ_w for a given shape, but the channel flow's Reynolds
-        number is not, so the exterior flow is solved anew at τ_w on the t0 shape.
+        Applied to the bonded circle (``model.start = 'circle'``), or stepped from τ_w0 to
+        τ_w (a flow onset, ``time.onset_from``). Stokes traction is linear in τ_w for a given
+        shape, but the channel flow's Reynolds number is not, so the exterior flow is solved
+        anew at τ_w on the t0 shape.
         """
         if not self.flow_started:
             c = time.perf_counter()
@@ -424,7 +348,7 @@ class Adhesion:
         """
         c = time.perf_counter()
         moved = float(np.abs(self.x_new - self.x_flow).max())
-        done = moved > self.r["flow_tol"] / self.R
+        done = moved > self.cfg.flow_tol / self.R
         if done:
             self.update_exterior()
             self.x_flow = self.x_new
@@ -454,36 +378,54 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
     returns the summary on disk.
     """
     wall0 = time.perf_counter()
-    tab = _tables(scene)
+    cfg = scene.resolved()  # the tables in CGS (dolfinx_leuko.schema, SceneError)
     p = scene.physical()
-    r = _resolve(tab, p)
     out_dir = Path(out_dir)
-    rank0 = comm.rank == 0
-    st = None
+    st = functions = None
     if resume is not None:
         # before anything expensive: the checkpoint (its ranks checked), a finished run
         st, functions = out_io.read_checkpoint(Path(resume), comm)
-        done = out_io.finished(Path(resume), st, r, comm)
+        done = out_io.finished(Path(resume), st, cfg, comm)
         if done is not None:
-            if rank0:
+            if comm.rank == 0:
                 tp = done.get("peeling_time_s")
                 logger.info(f"the run in {resume} is complete (t = {float(st['t']):.6g} s, "
                             f"its end; t_p = {'-' if tp is None else f'{tp:.6g} s'}): "
                             f"nothing to do, nothing written")
             return done
-    if rank0:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        if resume is None:  # the scene as given, for --resume
-            from dolfinx_leuko.scene import to_toml
+    _prepare(scene, p, cfg, out_dir, resume, comm)
+    model = cfg.model
+    sim = _t0_state(scene, p, cfg, out_dir, comm)
+    try:  # the PETSc objects are freed however the run ends
+        writer = out_io.Writer(out_dir, sim, comm, fields_every=cfg.fields_every, name=scene.name)
+        _first_record(sim, writer, model, resume, st, functions)
+        stopped = _iterate(sim, cfg, writer)
+        return _post_process(sim, writer, scene, p, cfg, model, out_dir, stopped, wall0)
+    finally:
+        sim.coupling.destroy()
+        sim.shell.destroy()
+        sim.flow.flow.destroy()
 
-            data = {k: v for k, v in scene.model_dump().items() if k != "source" and v}
-            (out_dir / "scene_input.toml").write_text(to_toml(data))
-        logger.info(f"adhesion scene '{scene.name}': tau_w = {p.wall_shear_stress:g} "
-                    f"dyn/cm^2, mu_c = {p.cytoplasm_viscosity:g} P, L_c0 = "
-                    f"{r['contact_length'] * 1e4:g} um")
-    model = model_options(scene)
+
+def _prepare(scene: Scene, p, cfg, out_dir: Path, resume: Path | None, comm) -> None:
+    """The output folder, the scene as given (for --resume), the run's first line."""
+    if comm.rank != 0:
+        return
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if resume is None:  # the scene as given, for --resume
+        from dolfinx_leuko.scene import to_toml
+
+        data = {k: v for k, v in scene.model_dump().items() if k != "source" and v}
+        (out_dir / "scene_input.toml").write_text(to_toml(data))
+    logger.info(f"adhesion scene '{scene.name}': tau_w = {p.wall_shear_stress:g} "
+                f"dyn/cm^2, mu_c = {p.cytoplasm_viscosity:g} P, L_c0 = "
+                f"{cfg.contact_length * 1e4:g} um")
+
+
+def _t0_state(scene: Scene, p, cfg, out_dir: Path, comm) -> Adhesion:
+    """The problem at t0; without a t0 equilibrium a summary saying so and SceneError."""
     try:
-        sim = Adhesion(comm, p, tab, r, model=model)
+        return Adhesion(comm, p, cfg)
     except SolverError as err:
         msg = (f"no t0 equilibrium (the bonds at N_b0 against the flow at tau_w = "
                f"{p.wall_shear_stress:g} dyn/cm^2): {err}")
@@ -492,78 +434,87 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
                                               "parameters": p.values,
                                               "provenance": provenance()}, comm)
         raise SceneError(msg[:2000]) from None
-    try:  # the PETSc objects are freed however the run ends
-        writer = out_io.Writer(out_dir, sim, comm, fields_every=r["fields_every"], name=scene.name)
-        if resume is not None:
-            sim.start_flow()  # the flow after an onset; its state is then overwritten
-            sim.restore(st, functions)
-            writer.resume(st)
-            if rank0:
-                logger.info(f"resumed from {resume} at t = {sim.t:.6g} s (step {sim.step})")
-        else:
-            if model.start == "circle":
-                # t0 = 0+: the flow acts on the bonded circle; the bonds balance it only once the
-                # cell has moved (rigidly: the cytoplasm resists deformation, not rigid motion),
-                # so the t0 state is the end of the first step (a few ms)
-                sim.start_flow()
-                writer.record(diagnostics(sim, sim.advance(ramp=True)), sim)
-            else:
-                writer.record(diagnostics(sim, {}), sim)
-            sim.start_flow()
-        stopped = ""
-        # under mpirun stdout is a pseudo-terminal even when redirected: lines, not a bar
-        tty = sys.stdout.isatty() and "OMPI_COMM_WORLD_SIZE" not in os.environ
-        progress = RunProgress(comm, tty, r["after_peeling"], r["limit"])
-        try:
-            with stop_on_signal() as stop:
-                stopped = _time_loop(sim, tab, r, writer, progress, stop)
-        except SolverError as err:
-            stopped = f"{err}"
-            if rank0:
-                logger.warning(f"the run stopped: {err}")
-        finally:
-            progress.close()
-        writer.checkpoint(sim)
-        writer.fields(sim, "end", force=True)
-        summary = writer.summary(sim, stopped, time.perf_counter() - wall0, p)
-        summary.update(scene=scene.name, kind="adhesion", onset_from_dyn_cm2=r["onset_from"],
-                       interrupted=sim.interrupted,
-                       model=model.model_dump(),
-                       parameters=p.values,
-                       provenance=provenance(), timing_s=sim.timing)
-        write_json(out_dir / "summary.json", summary, comm)
-        write_resolved(out_dir, scene, {"adhesion": tab.model_dump(), "model": model.model_dump()},
-                       comm)
-        if rank0:
-            writer.plots()
-            tp = summary["peeling_time_s"]
-            logger.info(f"t_p = {tp if tp is None else round(tp, 4)} s, L_c(t0) = "
-                        f"{summary['contact_length_t0_um']:.3f} um, L_c(t_p) = "
-                        f"{summary['contact_length_tp_um']} um, {summary['steps']} steps, "
-                        f"{summary['wall_time_s']:.1f} s -> {out_dir}")
-        if sim.interrupted and rank0:
-            again = f" --np {comm.size}" if comm.size > 1 else ""
-            logger.warning(f"{stopped}: the checkpoint is in {out_dir}; go on with "
-                           f"./leuko run --resume {out_dir}{again} (any number of ranks)")
-        return summary
+
+
+def _first_record(sim: Adhesion, writer, model, resume, st, functions) -> None:
+    """The state at the start: the checkpoint of ``resume``, or t0 recorded; the flow on."""
+    if resume is not None:
+        sim.start_flow()  # the flow after an onset; its state is then overwritten
+        sim.restore(st, functions)
+        writer.resume(st)
+        if sim.comm.rank == 0:
+            logger.info(f"resumed from {resume} at t = {sim.t:.6g} s (step {sim.step})")
+        return
+    if model.start == "circle":
+        # t0 = 0+: the flow acts on the bonded circle; the bonds balance it only once the
+        # cell has moved (rigidly: the cytoplasm resists deformation, not rigid motion),
+        # so the t0 state is the end of the first step (a few ms)
+        sim.start_flow()
+        writer.record(diagnostics(sim, sim.advance(ramp=True)), sim)
+    else:
+        writer.record(diagnostics(sim, {}), sim)
+    sim.start_flow()
+
+
+def _iterate(sim: Adhesion, cfg, writer) -> str:
+    """The time loop with its progress and signals; returns why it stopped early ("")."""
+    stopped = ""
+    # under mpirun stdout is a pseudo-terminal even when redirected: lines, not a bar
+    tty = sys.stdout.isatty() and "OMPI_COMM_WORLD_SIZE" not in os.environ
+    progress = RunProgress(sim.comm, tty, cfg.after_peeling, cfg.limit)
+    try:
+        with stop_on_signal() as stop:
+            stopped = _time_loop(sim, cfg, writer, progress, stop)
+    except SolverError as err:
+        stopped = f"{err}"
+        if sim.comm.rank == 0:
+            logger.warning(f"the run stopped: {err}")
     finally:
-        sim.coupling.destroy()
-        sim.shell.destroy()
-        sim.flow.flow.destroy()
+        progress.close()
+    return stopped
 
 
-def _time_loop(sim: Adhesion, tab: AdhesionTables, r: dict, writer, progress, stop) -> str:
+def _post_process(sim: Adhesion, writer, scene: Scene, p, cfg, model, out_dir: Path,
+                  stopped: str, wall0: float) -> dict:
+    """The last checkpoint and fields, the summary, the plots; returns the summary."""
+    comm = sim.comm
+    rank0 = comm.rank == 0
+    writer.checkpoint(sim)
+    writer.fields(sim, "end", force=True)
+    summary = writer.summary(sim, stopped, time.perf_counter() - wall0, p)
+    summary.update(scene=scene.name, kind="adhesion", onset_from_dyn_cm2=cfg.onset_from,
+                   interrupted=sim.interrupted,
+                   model=model.model_dump(),
+                   parameters=p.values,
+                   provenance=provenance(), timing_s=sim.timing)
+    write_json(out_dir / "summary.json", summary, comm)
+    write_resolved(out_dir, scene, as_given(scene), comm)
+    if rank0:
+        writer.plots()
+        tp = summary["peeling_time_s"]
+        logger.info(f"t_p = {tp if tp is None else round(tp, 4)} s, L_c(t0) = "
+                    f"{summary['contact_length_t0_um']:.3f} um, L_c(t_p) = "
+                    f"{summary['contact_length_tp_um']} um, {summary['steps']} steps, "
+                    f"{summary['wall_time_s']:.1f} s -> {out_dir}")
+    if sim.interrupted and rank0:
+        again = f" --np {comm.size}" if comm.size > 1 else ""
+        logger.warning(f"{stopped}: the checkpoint is in {out_dir}; go on with "
+                       f"./leuko run --resume {out_dir}{again} (any number of ranks)")
+    return summary
+
+
+def _time_loop(sim: Adhesion, cfg, writer, progress, stop) -> str:
     """Step to the end (t_p + after_peeling, time.end), detachment, a signal or max_steps.
 
     Returns why the run stopped early ("" when it did not).
     """
-    while sim.step < tab.max_steps:
-        if sim.t_p is not None and r["end"] is None and not sim.end_from_tp:
-            sim.end = min(sim.t_p + r["after_peeling"], r["limit"] or math.inf)
+    while sim.step < cfg.max_steps:
+        if sim.t_p is not None and cfg.end is None and not sim.end_from_tp:
+            sim.end = min(sim.t_p + cfg.after_peeling, cfg.limit or math.inf)
             sim.end_from_tp = True
         if sim.end is not None and sim.t >= sim.end - 1e-12:
-            if sim.t_p is None and r["end"] is None:
-                return f"t_p not reached by time.limit = {r['limit']:g} s"
+            if sim.t_p is None and cfg.end is None:
+                return f"t_p not reached by time.limit = {cfg.limit:g} s"
             return ""
         info = sim.advance()
         c = time.perf_counter()
@@ -574,7 +525,7 @@ def _time_loop(sim: Adhesion, tab: AdhesionTables, r: dict, writer, progress, st
             logger.debug("step cut: " + "\n  ".join(info["cut_reasons"]))
         c = time.perf_counter()
         writer.record(diag, sim)
-        if sim.step % tab.checkpoint_every == 0:
+        if sim.step % cfg.checkpoint_every == 0:
             writer.checkpoint(sim)
         sim.timing["output"] += time.perf_counter() - c
         progress.update(sim, info["dt"], diag["contact_length_um"])
@@ -584,4 +535,4 @@ def _time_loop(sim: Adhesion, tab: AdhesionTables, r: dict, writer, progress, st
         if stop.requested(sim.comm):
             sim.interrupted = stop.name
             return f"interrupted by {stop.name} at t = {sim.t:.6g} s (step {sim.step})"
-    return f"stopped after time.max_steps = {tab.max_steps} steps at t = {sim.t:g} s"
+    return f"stopped after time.max_steps = {cfg.max_steps} steps at t = {sim.t:g} s"

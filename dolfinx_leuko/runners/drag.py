@@ -1,6 +1,6 @@
 """The ``drag`` scene: exterior flow around a prescribed rigid cell shape (Figs 5, 6, 7).
 
-Scene tables:
+Scene tables (their keys, units, defaults and ranges: ``dolfinx_leuko.schema.KINDS["drag"]``):
 
 ``[shape]``
     ``type`` = "cap" | "circle" | "ellipse" | "points";
@@ -18,39 +18,17 @@ from __future__ import annotations
 import math
 import time
 from pathlib import Path
-from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
 
 from dolfinx_leuko.geometry import shapes
 from dolfinx_leuko.geometry.channel import ChannelSizes
 from dolfinx_leuko.io import plots
 from dolfinx_leuko.io.tables import provenance, write_csv, write_json, write_resolved
 from dolfinx_leuko.log import logger
-from dolfinx_leuko.params import ParameterError, quantity
 from dolfinx_leuko.problems.exterior_flow import ExteriorFlow
-from dolfinx_leuko.scene import Scene, SceneError, describe_error
-
-
-class DragShape(BaseModel):
-    """The ``[shape]`` table of a drag scene (lengths in cm or strings with units)."""
-
-    model_config = ConfigDict(extra="forbid")
-    type: Literal["cap", "circle", "ellipse", "points"] = "cap"
-    contact_length: float | str | None = None
-    aspect: float | None = None
-    center_height: float | str | None = None
-    points: str | None = None
-
-
-class DragMesh(BaseModel):
-    """The ``[mesh]`` table of a drag scene."""
-
-    model_config = ConfigDict(extra="forbid")
-    level: int = Field(1, ge=0, le=6)
-    degree: Literal[2, 3] = 2
-    h_cut: float | str = "0.04 um"
+from dolfinx_leuko.scene import Scene, SceneError
+from dolfinx_leuko.schema import as_given
 
 
 def goldman(p) -> dict[str, float]:
@@ -67,31 +45,28 @@ def goldman(p) -> dict[str, float]:
             "goldman_torque_dyn_cm": torque_c - a * force}
 
 
-def outline_of(scene: Scene, geo: DragShape, mesh: DragMesh, p) -> shapes.Outline:
-    """The cell outline in units of R_c."""
+def outline_of(scene: Scene, cfg, p) -> shapes.Outline:
+    """The cell outline in units of R_c (``cfg``: the scene resolved, CGS)."""
     R = p.cell_radius
-    h_cut = quantity("mesh.h_cut", mesh.h_cut, "cm", 1e-8, 0.2 * R) / R
+    h_cut = cfg.h_cut / R
     try:
-        if geo.type == "cap":
-            lc = (geo.contact_length if geo.contact_length is not None
-                  else p.initial_contact_length)
-            lc = quantity("shape.contact_length", lc, "cm", 0.0, 1.99 * R)
-            return shapes.cap(lc / R, h_cut)
-        if geo.type == "circle":
-            ch = geo.center_height
+        if cfg.type == "cap":
+            return shapes.cap(cfg.contact_length / R, h_cut)
+        if cfg.type == "circle":
+            ch = cfg.center_height
             if ch is not None:
-                ch = quantity("shape.center_height", ch, "cm", 0, p.channel_height) / R
+                ch = ch / R
                 if ch < 1.0:
                     raise SceneError(f"shape.center_height = {ch * R:g} cm is below the cell "
                                      f"radius {R:g} cm: the circle would cross the wall")
             return shapes.circle(h_cut, center_height=ch)
-        if geo.type == "ellipse":
-            if geo.aspect is None:
+        if cfg.type == "ellipse":
+            if cfg.aspect is None:
                 raise SceneError("shape.aspect (H_c/W_c) is needed for shape = 'ellipse'")
-            return shapes.ellipse(geo.aspect, h_cut, area=p.reference_area / R**2)
-        if geo.points is None:
+            return shapes.ellipse(cfg.aspect, h_cut, area=p.reference_area / R**2)
+        if cfg.points is None:
             raise SceneError("shape.points (a CSV file of x, y in cm) is needed")
-        path = Path(geo.points)
+        path = Path(cfg.points)
         if not path.is_absolute() and scene.source:
             path = Path(scene.source).parent / path
         return shapes.from_points(read_points(path) / R, h_cut)
@@ -133,49 +108,32 @@ def _header_rows(path: Path) -> int:
     return 0
 
 
-def validate(scene: Scene) -> dict:
-    """The ``[shape]`` and ``[mesh]`` tables resolved, and the outline built (SceneError)."""
-    try:
-        geo = DragShape.model_validate(scene.shape)
-        mesh = DragMesh.model_validate(scene.mesh)
-        outline_of(scene, geo, mesh, scene.physical())
-    except ParameterError as e:
-        raise SceneError(str(e)) from None
-    except SceneError:
-        raise
-    except Exception as e:
-        raise SceneError(describe_error(e, scene.source)) from None
-    return {"shape": geo.model_dump(), "mesh": mesh.model_dump()}
+def check(scene: Scene, cfg) -> None:
+    """The drag scene's own check (``--dry-run``): the outline can be built (SceneError)."""
+    outline_of(scene, cfg, scene.physical())
 
 
 def run(scene: Scene, out: Path, comm) -> dict:
     """Solve the exterior flow around the scene's cell and write the outputs to ``out``."""
     t_start = time.perf_counter()
-    try:
-        geo = DragShape.model_validate(scene.shape)
-        resol = DragMesh.model_validate(scene.mesh)
-    except Exception as e:
-        raise SceneError(describe_error(e, scene.source)) from None
+    cfg = scene.resolved()
     p = scene.physical()
-    try:
-        outline = outline_of(scene, geo, resol, p)
-    except ParameterError as e:
-        raise SceneError(str(e)) from None
+    outline = outline_of(scene, cfg, p)
     h_cut = outline.start[1]
-    sizes = ChannelSizes(wedge=max(h_cut, 0.0025)).refined(2.0**resol.level)
+    sizes = ChannelSizes(wedge=max(h_cut, 0.0025)).refined(2.0**cfg.level)
     if comm.rank == 0:
-        logger.info(f"drag scene '{scene.name}': {geo.type} cell, tau_w = "
-                    f"{p.wall_shear_stress:g} dyn/cm^2, level {resol.level}, P{resol.degree}/"
-                    f"P{resol.degree - 1}, {comm.size} rank(s)")
-    flow = ExteriorFlow(comm, p, degree=resol.degree, sizes=sizes, h_cut=h_cut)
+        logger.info(f"drag scene '{scene.name}': {cfg.type} cell, tau_w = "
+                    f"{p.wall_shear_stress:g} dyn/cm^2, level {cfg.level}, P{cfg.degree}/"
+                    f"P{cfg.degree - 1}, {comm.size} rank(s)")
+    flow = ExteriorFlow(comm, p, degree=cfg.degree, sizes=sizes, h_cut=h_cut)
     try:
-        return _solve_and_write(scene, out, comm, p, geo, resol, outline, flow, t_start)
+        return _solve_and_write(scene, out, comm, p, cfg, outline, flow, t_start)
     finally:
         flow.flow.destroy()
 
 
-def _solve_and_write(scene: Scene, out: Path, comm, p, geo: DragShape, resol: DragMesh,
-                     outline: shapes.Outline, flow: ExteriorFlow, t_start: float) -> dict:
+def _solve_and_write(scene: Scene, out: Path, comm, p, cfg, outline: shapes.Outline,
+                     flow: ExteriorFlow, t_start: float) -> dict:
     """The flow around ``outline``: its summary, wall and cell stress tables, fields, plot."""
     R = p.cell_radius
     h_cut = outline.start[1]
@@ -225,7 +183,7 @@ def _solve_and_write(scene: Scene, out: Path, comm, p, geo: DragShape, resol: Dr
                      "over the top, in units of tau_w")
     flow.write_fields(out / "exterior_flow.bp")
     write_json(out / "summary.json", summary, comm)
-    write_resolved(out, scene, {"shape": geo.model_dump(), "mesh": resol.model_dump()}, comm)
+    write_resolved(out, scene, as_given(scene), comm)
     if comm.rank == 0:
         plots.stress_along_wall_and_cell(out / "stress.png", wt, ct, R * 1e4,
                                          title=f"{scene.name}: tau_w = {tau:g} dyn/cm^2")

@@ -21,7 +21,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
 
 from dolfinx_leuko.continuation import FLUID_FIELDS, ramp_fluid_load
 from dolfinx_leuko.coupling.exterior import (
@@ -33,28 +32,15 @@ from dolfinx_leuko.coupling.exterior import (
 from dolfinx_leuko.geometry.channel import ChannelSizes
 from dolfinx_leuko.io.tables import provenance, write_csv, write_json, write_resolved
 from dolfinx_leuko.log import logger
-from dolfinx_leuko.params import ParameterError, quantity
 from dolfinx_leuko.physics.kinetics import equilibrium_bond_density
 from dolfinx_leuko.physics.peeling_zone import peeling_zone
 from dolfinx_leuko.problems.adhered_ring import AdhesionSetup, bond_profile, solve_adhered_ring
 from dolfinx_leuko.problems.exterior_flow import ExteriorFlow
 from dolfinx_leuko.problems.shell import ShellMaterial
 from dolfinx_leuko.scaling import Scaling
-from dolfinx_leuko.scene import Scene, SceneError, describe_error
+from dolfinx_leuko.scene import Scene
+from dolfinx_leuko.schema import as_given
 from dolfinx_leuko.solvers import SolverError
-
-
-class EquilibriumTables(BaseModel):
-    """The ``[shape]``, ``[mesh]``, ``[solver]`` entries of an equilibrium scene."""
-
-    model_config = ConfigDict(extra="forbid")
-    contact_length: float | str | None = None
-    level: int = 1
-    edge: float | str = "20 nm"
-    h_cut: float | str = "0.1 um"
-    tol: float = 1e-8
-    relax: float = 0.7
-    max_iterations: int = 60
 
 
 def solve_equilibrium(comm, p, contact_length: float, level: int = 1, edge: float = 2e-6,
@@ -83,79 +69,83 @@ def solve_equilibrium(comm, p, contact_length: float, level: int = 1, edge: floa
                         h_cut=hc)
     try:  # a failure frees the PETSc objects of the shell and the flow
         stress_ratio = p.wall_shear_stress * R**3 / B
-        force_ratio = stress_ratio  # τ_w R_c (force per width) in units of B/R_c²
-        history = []
-        x_prev = shell.shape_everywhere()[:, 1:]
         if not apply_flow:
-            return {"shell": shell, "setup": setup, "flow": flow, "flow_result": None,
-                    "bonds": bond_profile(shell, setup), "diagnostics": shell.diagnostics(),
-                    "history": history, "fluid": None,
-                    "bond_resultant": shell.bond_resultant(), "applied_fluid": (0.0, 0.0),
-                    "stress_ratio": stress_ratio}
-
-        def flow_on(shape_iteration):
-            outline, nodes = shell_outline(shell, hc)
-            r = flow.solve(outline, context=f"equilibrium iteration {shape_iteration}",
-                           tables=False)
-            return r, nodes
-
-        # 1. the drag on the initial shape, ramped in by continuation: the bonds resist it by
-        #    tilting, a geometric stiffness that is nil at zero load (no damping helps there)
-        names = FLUID_FIELDS
-
-        def transfer(scale):
-            """Follower traction fields plus the conservative correction (exact resultant)."""
-            fluid_traction_on_shell(flow, shell, nodes, hc, scale * stress_ratio)
-            return conservative_fluid_force(flow, shell, nodes, scale * force_ratio,
-                                            over_fields=True)
-
-        res, nodes = flow_on(1)
-        fluid = transfer(1.0)
-        ramp_fluid_load(shell, lambda f: shell.solve(context=f"equilibrium: drag ramp {f:.3g}",
-                                                     max_it=30))
-        full = [shell.fields[n].x.array.copy() for n in names]
-        # 2. fixed point on the shape: flow around the current shape, shell under it
-        old = full
-        fluid_total = fluid
-        for k in range(max_iterations):
-            x = shell.shape_everywhere()[:, 1:]
-            dx = float(np.abs(x - x_prev).max())
-            x_prev = x
-            history.append({"iteration": k + 1, "shape_change": dx,
-                            "drag_volume_method": res.fx, "newton": shell.last.iterations})
-            if log is not None:
-                log(history[-1])
-            if k > 0 and dx < tol:
-                break
-            res, nodes = flow_on(k + 2)
-            if dx < 100 * tol:
-                # near the fixed point: no relaxation, and the correction matched to the
-                # final shape, so that the resultant handed over is the flow's to round-off
-                fluid_total = transfer(1.0)
-            else:
-                fluid_total = transfer(1.0)
-                for n, b in zip(names, old):
-                    f = shell.fields[n].x.array
-                    f[:] = relax * f + (1 - relax) * b
-            old = [shell.fields[n].x.array.copy() for n in names]
-            shell.solve(context=f"equilibrium iteration {k + 1}", max_it=30)
-        else:
-            raise SolverError(f"shell-flow iteration did not converge in {max_iterations} "
-                              f"iterations (last shape change {dx:.3g} R_c)",
-                              context="equilibrium")
-        bp = bond_profile(shell, setup)
-        d = shell.diagnostics()
-        fx_b, fy_b = shell.bond_resultant()
-        # tractions applied to the shell (units B/R³ × R): their resultant against the bonds'
-        applied = applied_fluid_resultant(shell)
-        return {"shell": shell, "setup": setup, "flow": flow, "flow_result": res,
-                "bonds": bp, "diagnostics": d, "history": history, "fluid": fluid_total,
-                "bond_resultant": (fx_b, fy_b), "applied_fluid": applied,
-                "stress_ratio": stress_ratio}
+            shell.shape_everywhere()  # (collective, as before the flow is applied)
+            return _result(shell, setup, flow, None, [], None, stress_ratio, applied=False)
+        res, fluid, history = _fixed_point(shell, flow, hc, stress_ratio, tol, relax,
+                                           max_iterations, log)
+        return _result(shell, setup, flow, res, history, fluid, stress_ratio, applied=True)
     except BaseException:
         shell.destroy()
         flow.flow.destroy()
         raise
+
+
+def _result(shell, setup, flow, res, history, fluid, stress_ratio, applied: bool) -> dict:
+    """What :func:`solve_equilibrium` returns: the state, the bonds and the resultants."""
+    # the tractions applied to the shell (units B/R³ × R): their resultant against the bonds'
+    return {"shell": shell, "setup": setup, "flow": flow, "flow_result": res,
+            "bonds": bond_profile(shell, setup), "diagnostics": shell.diagnostics(),
+            "history": history, "fluid": fluid, "bond_resultant": shell.bond_resultant(),
+            "applied_fluid": applied_fluid_resultant(shell) if applied else (0.0, 0.0),
+            "stress_ratio": stress_ratio}
+
+
+def _fixed_point(shell, flow, hc: float, stress_ratio: float, tol: float, relax: float,
+                 max_iterations: int, log) -> tuple:
+    """The shell under the flow around its shape, iterated until the shape stops moving.
+
+    Returns the last flow result, the fluid force handed over and the iteration history.
+    """
+    force_ratio = stress_ratio  # τ_w R_c (force per width) in units of B/R_c²
+    names = FLUID_FIELDS
+    history = []
+    x_prev = shell.shape_everywhere()[:, 1:]
+
+    def flow_on(shape_iteration):
+        outline, nodes = shell_outline(shell, hc)
+        r = flow.solve(outline, context=f"equilibrium iteration {shape_iteration}",
+                       tables=False)
+        return r, nodes
+
+    def transfer(scale):
+        """Follower traction fields plus the conservative correction (exact resultant)."""
+        fluid_traction_on_shell(flow, shell, nodes, hc, scale * stress_ratio)
+        return conservative_fluid_force(flow, shell, nodes, scale * force_ratio,
+                                        over_fields=True)
+
+    # 1. the drag on the initial shape, ramped in by continuation: the bonds resist it by
+    #    tilting, a geometric stiffness that is nil at zero load (no damping helps there)
+    res, nodes = flow_on(1)
+    fluid_total = transfer(1.0)
+    ramp_fluid_load(shell, lambda f: shell.solve(context=f"equilibrium: drag ramp {f:.3g}",
+                                                 max_it=30), context="equilibrium: drag ramp")
+    # 2. fixed point on the shape: flow around the current shape, shell under it
+    old = [shell.fields[n].x.array.copy() for n in names]
+    for k in range(max_iterations):
+        x = shell.shape_everywhere()[:, 1:]
+        dx = float(np.abs(x - x_prev).max())
+        x_prev = x
+        history.append({"iteration": k + 1, "shape_change": dx,
+                        "drag_volume_method": res.fx, "newton": shell.last.iterations})
+        if log is not None:
+            log(history[-1])
+        if k > 0 and dx < tol:
+            return res, fluid_total, history
+        res, nodes = flow_on(k + 2)
+        if dx < 100 * tol:
+            # near the fixed point: no relaxation, and the correction matched to the
+            # final shape, so that the resultant handed over is the flow's to round-off
+            fluid_total = transfer(1.0)
+        else:
+            fluid_total = transfer(1.0)
+            for n, b in zip(names, old):
+                f = shell.fields[n].x.array
+                f[:] = relax * f + (1 - relax) * b
+        old = [shell.fields[n].x.array.copy() for n in names]
+        shell.solve(context=f"equilibrium iteration {k + 1}", max_it=30)
+    raise SolverError(f"shell-flow iteration did not converge in {max_iterations} "
+                      f"iterations (last shape change {dx:.3g} R_c)", context="equilibrium")
 
 
 def summarize(p, out: dict) -> dict:
@@ -198,37 +188,11 @@ def summarize(p, out: dict) -> dict:
     }
 
 
-def validate(scene: Scene) -> dict:
-    """The equilibrium tables resolved and range-checked (SceneError naming the key)."""
-    try:
-        tab = EquilibriumTables.model_validate({**scene.shape, **scene.mesh, **scene.solver})
-    except Exception as e:
-        raise SceneError(describe_error(e, scene.source)) from None
-    _lengths(tab, scene.physical())
-    return tab.model_dump()
-
-
-def _lengths(tab: EquilibriumTables, p) -> tuple[float, float, float]:
-    """(L_c0, edge size, h_cut) in cm, range-checked."""
-    try:
-        lc = tab.contact_length if tab.contact_length is not None else p.initial_contact_length
-        return (quantity("shape.contact_length", lc, "cm", 2e-5, 1.8 * p.cell_radius),
-                quantity("mesh.edge", tab.edge, "cm", 1e-7, 1e-5),
-                quantity("mesh.h_cut", tab.h_cut, "cm", 2 * p.bond_length,
-                         0.1 * p.cell_radius))
-    except ParameterError as e:
-        raise SceneError(str(e)) from None
-
-
 def run(scene: Scene, out_dir: Path, comm) -> dict:
     """Run an equilibrium scene: summary, shape, bond and traction tables, plot."""
     t0 = time.perf_counter()
-    try:
-        tab = EquilibriumTables.model_validate({**scene.shape, **scene.mesh, **scene.solver})
-    except Exception as e:
-        raise SceneError(describe_error(e, scene.source)) from None
+    cfg = scene.resolved()  # the tables in CGS (dolfinx_leuko.schema, SceneError)
     p = scene.physical()
-    lc, edge, h_cut = _lengths(tab, p)
 
     def log(h):
         if comm.rank == 0:
@@ -238,9 +202,9 @@ def run(scene: Scene, out_dir: Path, comm) -> dict:
 
     if comm.rank == 0:
         logger.info(f"equilibrium scene '{scene.name}': tau_w = {p.wall_shear_stress:g} "
-                    f"dyn/cm^2, L_c0 = {lc * 1e4:g} um")
-    state = solve_equilibrium(comm, p, lc, tab.level, edge, h_cut, tab.tol, tab.relax,
-                              tab.max_iterations, log)
+                    f"dyn/cm^2, L_c0 = {cfg.contact_length * 1e4:g} um")
+    state = solve_equilibrium(comm, p, cfg.contact_length, cfg.level, cfg.edge, cfg.h_cut,
+                              cfg.tol, cfg.relax, cfg.max_iterations, log)
     try:
         summary = {"scene": scene.name, "kind": "equilibrium", **summarize(p, state),
                    "wall_time_s": time.perf_counter() - t0, "parameters": p.values,
@@ -257,7 +221,7 @@ def run(scene: Scene, out_dir: Path, comm) -> dict:
                                           "force_dyn": bp["force"] * p.bending_stiffness
                                           / p.cell_radius, "tilt_deg": bp["tilt_deg"]}, comm)
         write_json(out_dir / "summary.json", summary, comm)
-        write_resolved(out_dir, scene, {"equilibrium": tab.model_dump()}, comm)
+        write_resolved(out_dir, scene, as_given(scene), comm)
         if comm.rank == 0:
             _plot(out_dir / "equilibrium.png", xs, bp, p, summary)
             logger.info(f"H_c/W_c = {summary['shape_ratio']:.3f}, L_c = "

@@ -51,32 +51,17 @@ from pathlib import Path
 from mpi4py import MPI
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
 
 from dolfinx_leuko.io.tables import provenance, write_csv, write_json, write_resolved
 from dolfinx_leuko.log import logger
-from dolfinx_leuko.params import ParameterError, quantity
 from dolfinx_leuko.physics import kinetics as kin
 from dolfinx_leuko.problems.adhered_ring import AdhesionSetup, solve_adhered_ring
 from dolfinx_leuko.problems.bond_state import BondState, KineticsData, crossing_time
 from dolfinx_leuko.problems.shell import ShellMaterial
-from dolfinx_leuko.scene import Scene, SceneError, describe_error
+from dolfinx_leuko.scene import Scene
+from dolfinx_leuko.schema import as_given
 from dolfinx_leuko.solvers import SolverError
-
-
-class PeelTables(BaseModel):
-    """The ``[shape]``, ``[load]``, ``[mesh]``, ``[time]`` entries of a peel scene."""
-
-    model_config = ConfigDict(extra="forbid")
-    contact_length: float | str | None = None
-    pull: float | str = 2e-3
-    edge: float | str = "20 nm"
-    end: float | str = 30.0
-    max_change: float = 0.02
-    max_step: float | str = 0.05
-    rate_law: str = "dembo"
-    detach_stretch: float = 1.0
-    repulsion_stiffness: float = 1e6
+from dolfinx_leuko.stepping import Arrays, Composite, StepController, StepError
 
 
 @dataclass
@@ -165,21 +150,31 @@ def simulate(comm, p, zone_length: float, pull: float, edge: float, t_end: float
 def _march(shell, setup: AdhesionSetup, p, t_end: float, max_change: float, max_step: float,
            law: str, keep_profiles: int, progress, detach_stretch: float) -> PeelHistory:
     """The time steps of :func:`simulate` from the initial equilibrium ``shell``."""
-    R = p.cell_radius
-    lam0 = softest_eigenvalue(shell)
-    data = KineticsData.from_parameters(p, law)
-    bonds = BondState(shell, data, R, setup.bond_length, reach=setup.bond_length)
-    zone = (-0.5 * setup.zone_length, 0.5 * setup.zone_length)
-    h = PeelHistory(detach_stretch=detach_stretch)
-    t, dt = 0.0, min(max_step, 1e-3)
+    return _PeelMarch(shell, setup, p, law, detach_stretch).run(
+        t_end, max_change, max_step, keep_profiles, progress)
 
-    def record(with_speed=True):
+
+class _PeelMarch:
+    """The state of the peel's time steps: the shell, the bonds, the history."""
+
+    def __init__(self, shell, setup: AdhesionSetup, p, law: str, detach_stretch: float):
+        self.shell, self.setup = shell, setup
+        self.lam0 = softest_eigenvalue(shell)
+        self.bonds = BondState(shell, KineticsData.from_parameters(p, law), p.cell_radius,
+                               setup.bond_length, reach=setup.bond_length)
+        self.zone = (-0.5 * setup.zone_length, 0.5 * setup.zone_length)
+        self.h = PeelHistory(detach_stretch=detach_stretch)
+        self.t = 0.0
+
+    def record(self, with_speed=True):
+        """Append the state just reached to the history; returns the profile (σ, N)."""
+        bonds, h, zone, setup = self.bonds, self.h, self.zone, self.setup
         xi, _ = bonds.stretch()
         # ∂N/∂t of eq 7 in the state just reached (N and the stretch after the solve)
         kp, km = bonds.rates(xi)
         dNdt = kin.rate(bonds.N.x.array, kp, km, *bonds.densities()) if with_speed else None
         e = bonds.trailing_edge(zone)
-        h.t.append(t)
+        h.t.append(self.t)
         h.edge.append(e)
         h.speed_eq11.append(None if dNdt is None else bonds.edge_speed_eq11(
             zone, bonds.rate_profile(dNdt)))
@@ -188,93 +183,118 @@ def _march(shell, setup: AdhesionSetup, p, t_end: float, max_change: float, max_
                                                 s[(s >= zone[0]) & (s <= zone[1])])))
         bonded = bonds.N.x.array > bonds.N_c
         f = setup.bond_stiffness * np.abs(xi) * bonded
-        h.max_bond_force.append(shell.comm.allreduce(float(f.max(initial=0.0)),
-                                                     op=MPI.MAX))
-        h.max_stretch.append(shell.comm.allreduce(
+        h.max_bond_force.append(self.shell.comm.allreduce(float(f.max(initial=0.0)),
+                                                          op=MPI.MAX))
+        h.max_stretch.append(self.shell.comm.allreduce(
             float((np.maximum(xi, 0.0) * bonded).max(initial=0.0)), op=MPI.MAX)
             / setup.bond_length)
         h.bonded_length.append(bonds.bonded_length(zone))
         return s, N
 
-    s0, N0 = record(with_speed=False)
-    edge_value = lambda s, N: float(np.interp(zone[0], s, N))  # noqa: E731
-    N_edge_prev = edge_value(s0, N0)
-    # profiles at t = 0 and each time the bonded length falls through k/keep_profiles of
-    # its initial value (the peeling, whatever its duration), and the last bonded state
-    levels = list(h.bonded_length[0] * np.arange(keep_profiles - 1, 0, -1) / keep_profiles)
-    h.profiles.append((0.0, s0, N0, shell.shape()))
-    prev = (0.0, s0, N0)
-    snap = shell.snapshot()  # the last accepted state: to retry a step from, and the profile
-    calm = (0.0, s0, N0, snap)  # the last accepted state before the runaway
-    while t < t_end:
-        dt = min(max_step, t_end - t, bonds.max_step(1.5 * dt, max_change))
-        snap_n = bonds.N.x.array.copy()
-        snap_a = bonds.anchor.x.array.copy()
-        bonds.advance(dt)
-        bonds.form_under_membrane(snap_n)
-        try:
-            res = shell.solve(context=f"peel t = {t + dt:.4g} s", max_it=40)
-        except SolverError as err:
-            bonds.N.x.array[:] = snap_n
-            bonds.anchor.x.array[:] = snap_a
-            shell.restore(snap)
-            dt *= 0.25
-            if dt < 1e-7:
-                # no equilibrium found even for a tiny step: told apart by the tangent
-                # stiffness of the last equilibrium against the initial one (a limit point
-                # when its smallest eigenvalue has nearly vanished). Not a detachment
-                # either way; what was computed so far is kept.
-                h.stiffness_ratio = softest_eigenvalue(shell) / lam0
-                kind = ("a limit point of the quasi-static branch: the smallest eigenvalue "
-                        f"of the tangent stiffness is {h.stiffness_ratio:.1e} of its initial "
-                        "value" if h.stiffness_ratio < 0.05 else
-                        f"a solver failure: the tangent stiffness is regular "
-                        f"({h.stiffness_ratio:.2g} of its initial smallest eigenvalue)")
-                h.stopped = (f"Newton failed at t = {t:.6g} s with steps down to {dt:.1e} s, "
-                             f"{kind}: {err}")
+    def edge_value(self, s, N) -> float:
+        """N_b at the trailing end of the zone."""
+        return float(np.interp(self.zone[0], s, N))
+
+    def solve(self, dt: float):
+        """One step from t: the bonds over dt (new ones under the membrane), then the shell."""
+        self.bonds.advance(dt)
+        self.bonds.form_under_membrane(self.N_old)
+        return self.shell.solve(context=f"peel t = {self.t + dt:.4g} s", max_it=40)
+
+    def run(self, t_end, max_change, max_step, keep_profiles, progress) -> PeelHistory:
+        """Step to ``t_end``, the fronts meeting or a step not found."""
+        shell, bonds, h = self.shell, self.bonds, self.h
+        s0, N0 = self.record(with_speed=False)
+        N_edge_prev = self.edge_value(s0, N0)
+        # profiles at t = 0 and each time the bonded length falls through k/keep_profiles of
+        # its initial value (the peeling, whatever its duration), and the last bonded state
+        levels = list(h.bonded_length[0] * np.arange(keep_profiles - 1, 0, -1) / keep_profiles)
+        h.profiles.append((0.0, s0, N0, shell.shape()))
+        prev = (0.0, s0, N0)
+        calm = (0.0, s0, N0, shell.snapshot())  # the last accepted state before the runaway
+        # a failed step is cut to 1/4 and proposed anew from there; none below 1e-7 s
+        stepper = StepController(dt=min(max_step, 1e-3), cut=0.25, growth=1.5, min_step=1e-7,
+                               max_step=max_step, context="peel")
+        state = Composite(Arrays(bonds.N, bonds.anchor), shell)
+        while self.t < t_end:
+            self.N_old = bonds.N.x.array.copy()
+            try:
+                res = stepper.attempt(state, self.solve, lambda: min(
+                    t_end - self.t, bonds.max_step(stepper.proposal(), max_change)),
+                    where=f"from t = {self.t:.6g} s")
+            except StepError as err:
+                self.stop(stepper.cut_step(err.step), err.last)
                 break
-            continue
-        t += dt
-        h.steps += 1
-        h.newton.append(res.iterations)
-        h.residual.append(res.history[-1])
-        s, N = record()
-        Ne = edge_value(s, N)
-        if h.first_rupture is None:  # N at the zone end through N_bc
-            h.first_rupture = crossing_time(t, dt, N_edge_prev, Ne, bonds.N_c)
-        N_edge_prev = Ne
-        if levels and h.bonded_length[-1] < levels[0]:
-            while levels and h.bonded_length[-1] < levels[0]:
-                levels.pop(0)
-            h.profiles.append((t, s, N, shell.shape()))
-        if progress is not None:
-            progress(t, dt, h.edge[-1])
+            dt = stepper.dt
+            self.t += dt
+            t = self.t
+            h.steps += 1
+            h.newton.append(res.iterations)
+            h.residual.append(res.history[-1])
+            s, N = self.record()
+            Ne = self.edge_value(s, N)
+            if h.first_rupture is None:  # N at the zone end through N_bc
+                h.first_rupture = crossing_time(t, dt, N_edge_prev, Ne, bonds.N_c)
+            N_edge_prev = Ne
+            if levels and h.bonded_length[-1] < levels[0]:
+                while levels and h.bonded_length[-1] < levels[0]:
+                    levels.pop(0)
+                h.profiles.append((t, s, N, shell.shape()))
+            if progress is not None:
+                progress(t, dt, h.edge[-1])
+            e = h.edge[-1]
+            if e is None or e >= 0.0:  # the two fronts meet at the centre: the last bonds go
+                self.fronts_meet(dt, calm)
+                break
+            prev = (t, s, N)
+            if h.max_stretch[-1] < h.detach_stretch:
+                calm = (t, s, N, shell.snapshot())
+        return self.finish(prev)
+
+    def stop(self, dt: float, err: SolverError) -> None:
+        """No equilibrium found even for a tiny step (down to ``dt``): why, in ``stopped``.
+
+        Told apart by the tangent stiffness of the last equilibrium against the initial one
+        (a limit point when its smallest eigenvalue has nearly vanished). Not a detachment
+        either way; what was computed so far is kept.
+        """
+        h = self.h
+        h.stiffness_ratio = softest_eigenvalue(self.shell) / self.lam0
+        kind = ("a limit point of the quasi-static branch: the smallest eigenvalue "
+                f"of the tangent stiffness is {h.stiffness_ratio:.1e} of its initial "
+                "value" if h.stiffness_ratio < 0.05 else
+                f"a solver failure: the tangent stiffness is regular "
+                f"({h.stiffness_ratio:.2g} of its initial smallest eigenvalue)")
+        h.stopped = (f"Newton failed at t = {self.t:.6g} s with steps down to {dt:.1e} s, "
+                     f"{kind}: {err}")
+
+    def fronts_meet(self, dt: float, calm: tuple) -> None:
+        """The time the fronts met; the last profile: the last state before the runaway."""
+        h, t = self.h, self.t
         e = h.edge[-1]
-        if e is None or e >= 0.0:  # the two fronts meet at the centre: the last bonds go
-            e_prev = h.edge[-2] if len(h.edge) > 1 else None
-            if e is not None and e_prev is not None and e_prev < 0.0:
-                h.fronts_meet = t - dt + dt * (0.0 - e_prev) / (e - e_prev)
-            else:
-                h.fronts_meet = t
-            # the last profile: the last state before the runaway, not the ring pulled away
-            t_last, s, N, state = calm
-            shell.restore(state)
-            if h.profiles[-1][0] < t_last:
-                h.profiles.append((t_last, s, N, shell.shape()))
-            break
-        prev = (t, s, N)
-        snap = shell.snapshot()
-        if h.max_stretch[-1] < detach_stretch:
-            calm = (t, s, N, snap)
-    if h.fronts_meet is None and h.profiles[-1][0] < prev[0]:  # the end, or a stop
-        h.profiles.append((*prev, shell.shape()))
-    if h.fronts_meet is not None:
-        # detachment: the onset of the final runaway (the bonds left reach detach_stretch
-        # L_b, where K− is e^{(K_s − K_ts) L_b²/2k_BT} K−0); the meeting if it never did
-        h.detachment = h.runaway_time(detach_stretch)
-        if h.detachment is None:
-            h.detachment = h.fronts_meet
-    return h
+        e_prev = h.edge[-2] if len(h.edge) > 1 else None
+        if e is not None and e_prev is not None and e_prev < 0.0:
+            h.fronts_meet = t - dt + dt * (0.0 - e_prev) / (e - e_prev)
+        else:
+            h.fronts_meet = t
+        # the last state before the runaway, not the ring pulled away
+        t_last, s, N, state = calm
+        self.shell.restore(state)
+        if h.profiles[-1][0] < t_last:
+            h.profiles.append((t_last, s, N, self.shell.shape()))
+
+    def finish(self, prev: tuple) -> PeelHistory:
+        """The last profile of a run that ended or stopped; the detachment time."""
+        h = self.h
+        if h.fronts_meet is None and h.profiles[-1][0] < prev[0]:  # the end, or a stop
+            h.profiles.append((*prev, self.shell.shape()))
+        if h.fronts_meet is not None:
+            # detachment: the onset of the final runaway (the bonds left reach detach_stretch
+            # L_b, where K− is e^{(K_s − K_ts) L_b²/2k_BT} K−0); the meeting if it never did
+            h.detachment = h.runaway_time(h.detach_stretch)
+            if h.detachment is None:
+                h.detachment = h.fronts_meet
+        return h
 
 
 def softest_eigenvalue(shell, iterations: int = 30) -> float:
@@ -307,51 +327,18 @@ def softest_eigenvalue(shell, iterations: int = 30) -> float:
     return lam
 
 
-def validate(scene: Scene) -> dict:
-    """The peel tables resolved (SceneError naming the key)."""
-    try:
-        return PeelTables.model_validate({**scene.shape, **scene.load, **scene.mesh,
-                                          **scene.time, **scene.solver}).model_dump()
-    except Exception as e:
-        raise SceneError(describe_error(e, scene.source)) from None
-
-
-def resolve(scene: Scene) -> tuple:
-    """(tables, parameters, L_c, pull, edge, t_end, max_step) of a scene, CGS (SceneError)."""
-    try:
-        tables = PeelTables.model_validate({**scene.shape, **scene.load, **scene.mesh,
-                                            **scene.time, **scene.solver})
-    except Exception as e:
-        raise SceneError(describe_error(e, scene.source)) from None
-    p = scene.physical()
-    try:
-        lc = (tables.contact_length if tables.contact_length is not None
-              else p.initial_contact_length)
-        lc = quantity("shape.contact_length", lc, "cm", 1e-5, 1.9 * p.cell_radius)
-        pull = quantity("load.pull", tables.pull, "dyn/cm", 0.0, 1.0)
-        edge = quantity("mesh.edge", tables.edge, "cm", 1e-7, 1e-5)
-        t_end = quantity("time.end", tables.end, "s", 1e-6, 1e4)
-        max_step = quantity("time.max_step", tables.max_step, "s", 1e-8, 1e3)
-    except ParameterError as e:
-        raise SceneError(str(e)) from None
-    if not tables.detach_stretch > 0.0:
-        raise SceneError(f"time.detach_stretch = {tables.detach_stretch:g} must be > 0")
-    if not tables.repulsion_stiffness > 0.0:
-        raise SceneError(f"load.repulsion_stiffness = {tables.repulsion_stiffness:g} must be "
-                         "> 0")
-    return tables, p, lc, pull, edge, t_end, max_step
-
-
 def run(scene: Scene, out: Path, comm) -> dict:
     """Run a peel scene and write N_b(S, t), Y(X, t), P_c(t), V_p(t) and the summary."""
     t0 = time.perf_counter()
-    tables, p, lc, pull, edge, t_end, max_step = resolve(scene)
+    cfg = scene.resolved()  # the tables in CGS (dolfinx_leuko.schema, SceneError)
+    p = scene.physical()
+    lc, pull = cfg.contact_length, cfg.pull
     if comm.rank == 0:
         logger.info(f"peel scene '{scene.name}': contact {lc * 1e4:g} um, pull {pull:g} "
-                    f"dyn/cm, zone element {edge * 1e7:g} nm, to {t_end:g} s")
-    h = simulate(comm, p, lc, pull, edge, t_end, tables.max_change, max_step, tables.rate_law,
-                 detach_stretch=tables.detach_stretch,
-                 repulsion_stiffness=tables.repulsion_stiffness)
+                    f"dyn/cm, zone element {cfg.edge * 1e7:g} nm, to {cfg.end:g} s")
+    h = simulate(comm, p, lc, pull, cfg.edge, cfg.end, cfg.max_change, cfg.max_step,
+                 cfg.rate_law, detach_stretch=cfg.detach_stretch,
+                 repulsion_stiffness=cfg.repulsion_stiffness)
     R_um = p.cell_radius * 1e4
     vls = h.level_set_speed()
     summary = {
@@ -385,7 +372,7 @@ def run(scene: Scene, out: Path, comm) -> dict:
                                                    "x_um": xs[:, 1] * R_um,
                                                    "y_um": xs[:, 2] * R_um}, comm)
     write_json(out / "summary.json", summary, comm)
-    write_resolved(out, scene, {"peel": tables.model_dump()}, comm)
+    write_resolved(out, scene, as_given(scene), comm)
     if comm.rank == 0:
         _plot(out, h, p)
         logger.info(f"first rupture at {h.first_rupture} s, detachment at {h.detachment} s "
