@@ -56,7 +56,7 @@ def one_step(sim, dt, method, tol=1e-10, max_it=40):
     sim.bonds.advance(dt)
     sim.bonds.form_under_membrane(N_old)
     u_n = c.u_prev.copy()
-    cols = np.sort(c._cols if hasattr(c, "_cols") else c.global_index.ravel())
+    cols = np.sort(c.coupled_dofs)
     t0 = time.perf_counter()
     out = {"method": method}
     hist: list[float] = []
@@ -66,7 +66,7 @@ def one_step(sim, dt, method, tol=1e-10, max_it=40):
             out.update(iterations=res.iterations, converged=True)
         else:
             shell.coupling = None
-            z = c._z
+            z = c.increment
             x = u_n[cols].copy()
             V, W = [], []
             r_prev = xt_prev = None

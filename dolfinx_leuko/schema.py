@@ -246,6 +246,12 @@ def _kind_keys(*keys: Key) -> tuple[Key, ...]:
     return tuple(sorted(keys, key=lambda k: order.index(k.table)))
 
 
+def _bonded_zone(level: int) -> tuple[Key, ...]:
+    """The keys of the kinds whose ring is bonded over L_c0 (equilibrium, adhesion)."""
+    return (shared("shape.contact_length"), shared("mesh.level", default=level),
+            shared("mesh.edge", default="20 nm"), shared("mesh.h_cut", default="0.1 um"))
+
+
 _KINDS = [
     Kind("drag", "dolfinx_leuko.runners.drag",
          "exterior flow around a prescribed rigid cell shape (Figs 5, 6, 7)", _kind_keys(
@@ -267,10 +273,7 @@ _KINDS = [
              shared("mesh.h_cut", default="0.04 um"))),
     Kind("equilibrium", "dolfinx_leuko.runners.equilibrium",
          "the t0 state: the ring adhered over L_c0 in equilibrium under the flow", _kind_keys(
-             shared("shape.contact_length"),
-             shared("mesh.level", default=1),
-             shared("mesh.edge", default="20 nm"),
-             shared("mesh.h_cut", default="0.1 um"),
+             *_bonded_zone(level=1),
              shared("solver.tol", default=1e-8),
              shared("solver.relax", default=0.7),
              Key("solver", "max_iterations", "int", "iterations of the shell-flow fixed point",
@@ -278,10 +281,7 @@ _KINDS = [
          checks=(BONDED_H_CUT,)),
     Kind("adhesion", "dolfinx_leuko.runners.adhesion",
          "from the t0 equilibrium through t_p into peeling", _kind_keys(
-             shared("shape.contact_length"),
-             shared("mesh.level", default=0),
-             shared("mesh.edge", default="20 nm"),
-             shared("mesh.h_cut", default="0.1 um"),
+             *_bonded_zone(level=0),
              Key("mesh", "interior_size", "quantity", "interior (cytoplasm) element size",
                  unit="cm", default="0.6 um", low=_of_radius(0.02), high=_of_radius(0.5)),
              Key("mesh", "interior_fine", "quantity",
@@ -370,22 +370,9 @@ def _make_class(kind: Kind):
             out["model"] = self.model.model_dump()
         return out
 
-    def getitem(self, name: str) -> Any:
-        try:
-            return getattr(self, name)
-        except AttributeError:
-            raise KeyError(name) from None
-
-    def get(self, name: str, default: Any = None) -> Any:
-        """``self[name]``, or ``default`` if the kind has no such key."""
-        return getattr(self, name, default)
-
-    # read-only mapping access (``cfg["end"]``, ``cfg.get("onset_from")``) as well, for the
-    # helpers that take the values as a dict (io.adhesion_output.finished, the plot titles)
     cls = dataclasses.make_dataclass(
         f"Resolved{kind.name.capitalize()}", fields, frozen=True,
         namespace={"tables": tables, "kind": kind.name, "__module__": __name__,
-                   "__getitem__": getitem, "get": get,
                    "__doc__": f"A {kind.name} scene's tables resolved: every key of the kind "
                               f"as an attribute, in CGS (see ``KINDS['{kind.name}']``)."})
     return cls

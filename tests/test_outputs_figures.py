@@ -33,7 +33,7 @@ def _run_data(t_p=0.6):
     sim = SimpleNamespace(R=R, t_p=t_p, p=p, data=SimpleNamespace(initial=3e10),
                           setup=SimpleNamespace(bond_length=0.0125),
                           bonds=SimpleNamespace(N_c=1e-4 * n0),
-                          r={"contact_length": 2e-4, "onset_from": None})
+                          cfg=SimpleNamespace(contact_length=2e-4, onset_from=None))
     return rows, snaps, sim
 
 

@@ -76,6 +76,7 @@ class ViscousCoupling:
         self.interior = interior if self.comm.rank == 0 else None
         self.K: PETSc.Mat | None = None
         self._z: PETSc.Vec | None = None
+        self.coupled_dofs = np.zeros(0, dtype=np.int64)
         self._y: PETSc.Vec | None = None  # K z, reused (the layout of K never changes)
         self.dt = None
         self._table()
@@ -120,6 +121,7 @@ class ViscousCoupling:
         reuse = self.comm.bcast(payload is not None, root=0)
         if reuse:
             cols, Kc = self.comm.bcast(payload, root=0)
+            self.coupled_dofs = cols  # the shell dofs P touches (global indices)
             self._build_matrix(cols, Kc / dt)
             return self.comm.bcast(info, root=0)
         if self.comm.rank == 0:
@@ -137,8 +139,17 @@ class ViscousCoupling:
                     "boundary_nodes": nb,
                     "coupled_dofs": 2 * m, "remeshes": op.remeshes}
         cols, Kc = self.comm.bcast(payload, root=0)
+        self.coupled_dofs = cols  # the shell dofs P touches (global indices)
         self._build_matrix(cols, Kc / dt)
         return self.comm.bcast(info, root=0)
+
+    @property
+    def increment(self) -> PETSc.Vec:
+        """The block vector that the coupled term multiplies.
+
+        Its displacement block holds uⁿ⁺¹ − uⁿ; it is made with the matrix at :meth:`begin_step`.
+        """
+        return self._z
 
     def _condense(self, cond) -> tuple[np.ndarray, np.ndarray]:
         """P and Pᵀ D P on the shell dofs that P touches.

@@ -358,8 +358,10 @@ def read_checkpoint(folder: Path, comm) -> tuple[dict, dict]:
     return checkpoint.read(d)
 
 
-def finished(resume: Path, st: dict, r: dict, comm) -> dict | None:
+def finished(resume: Path, st: dict, cfg, comm) -> dict | None:
     """The summary of the run in ``resume`` if it has nothing left to compute, else None.
+
+    ``cfg``: the scene's resolved tables (:func:`dolfinx_leuko.schema.resolve`).
 
     Finished: its summary.json names no stop reason and belongs to the checkpoint (the same
     end time), and the checkpoint is at the end this scene asks for (``time.end``, or
@@ -381,10 +383,10 @@ def finished(resume: Path, st: dict, r: dict, comm) -> dict | None:
     if summary.get("detachment_time_s") is not None:
         return summary
     t_p = st.get("t_p")
-    if r["end"] is not None:
-        end = r["end"]
+    if cfg.end is not None:
+        end = cfg.end
     elif t_p is not None:
-        end = min(float(t_p) + r["after_peeling"], r["limit"] or math.inf)
+        end = min(float(t_p) + cfg.after_peeling, cfg.limit or math.inf)
     else:
         return None
     return summary if t >= end - 1e-12 else None

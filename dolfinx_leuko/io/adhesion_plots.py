@@ -33,13 +33,14 @@ def title_of(sim, name: str | None = None) -> str:
     ``name: τ_w = 6 dyn/cm², μ_c = 100 P, L_c0 = 2 µm`` (a flow onset: ``τ_w = 1 → 6 dyn/cm²``).
     """
     p = sim.p
-    r = getattr(sim, "r", None) or {}
+    cfg = getattr(sim, "cfg", None)  # the scene's resolved tables (a bare state has none)
+    onset, lc = (getattr(cfg, k, None) for k in ("onset_from", "contact_length"))
     tau = f"{p.wall_shear_stress:g}"
-    if r.get("onset_from") is not None:
-        tau = f"{r['onset_from']:g} → {tau}"
+    if onset is not None:
+        tau = f"{onset:g} → {tau}"
     text = f"τ_w = {tau} dyn/cm², μ_c = {p.cytoplasm_viscosity:g} P"
-    if r.get("contact_length") is not None:
-        text += f", L_c0 = {r['contact_length'] * 1e4:g} µm"
+    if lc is not None:
+        text += f", L_c0 = {lc * 1e4:g} µm"
     return f"adhesion scene '{name}': {text}" if name else text
 
 

@@ -100,7 +100,6 @@ class Adhesion:
         ``model``: the closures (default ``cfg.model``).
         """
         self.comm, self.p, self.cfg = comm, p, cfg
-        self.r = cfg  # read as a dict by io.adhesion_plots.title_of
         self.model = model if model is not None else cfg.model
         circle = self.model.start == "circle"
         R, B = p.cell_radius, p.bending_stiffness
