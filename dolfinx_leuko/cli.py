@@ -19,6 +19,7 @@ from dolfinx_leuko import __version__
 from dolfinx_leuko.log import logger
 from dolfinx_leuko.params import ParameterError, table
 from dolfinx_leuko.scene import SceneError, load_scene
+from dolfinx_leuko.schema import KIND_NAMES
 
 REPO = Path(__file__).resolve().parent.parent
 BENCH_DIR = REPO / "benchmarks"
@@ -177,7 +178,21 @@ def cmd_bench(args, rest: list[str]) -> int:
 
 
 def cmd_params(args) -> int:
-    """Print the parameter registry (key, unit, default, validated range, source)."""
+    """Print the parameter registry (key, unit, default, validated range, source).
+
+    With ``--scene``: the keys of the scene kinds' tables (:func:`dolfinx_leuko.schema.table`).
+    """
+    if args.scene is not None:
+        from dolfinx_leuko import schema
+
+        if _rank() == 0:
+            print(f"{'kind':12s} {'key':26s} {'default':>34s} {'unit':8s} {'validated range':30s} "
+                  "meaning (a number is in the unit; a string may carry its own)")
+            for r in schema.table():
+                if args.scene in ("all", r["kind"]):
+                    print(f"{r['kind']:12s} {r['key']:26s} {str(r['default']):>34s} "
+                          f"{r['unit']:8s} {r['range']:30s} {r['description']}")
+        return 0
     if _rank() == 0:
         for r in table():
             rng = f"[{r['low']:g}, {r['high']:g}]" if r["unit"] or r["low"] != -float("inf") else ""
@@ -251,8 +266,12 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override a value of the base scene")
     fit.add_argument("--max-evaluations", type=int, default=40)
     fit.add_argument("--out", default="results/fit")
-    sub.add_parser("params", help="the parameter registry: key, symbol, default, unit, "
-                                  "validated range, source")
+    params = sub.add_parser("params", help="the parameter registry: key, symbol, default, "
+                                           "unit, validated range, source")
+    params.add_argument("--scene", nargs="?", const="all", default=None, metavar="KIND",
+                        choices=("all", *KIND_NAMES),
+                        help="the keys of the scene tables instead (of one kind, or all): "
+                             "kind, key, default, unit, validated range, meaning")
     # listed here for --help; main() hands their arguments on as they are
     sub.add_parser("test", add_help=False,
                    help="the test suite: serial, on 2 MPI ranks, then every demo (fast mode)")

@@ -214,3 +214,32 @@ def test_the_table_of_keys():
     assert all(r["description"] for r in rows)
     row = next(r for r in rows if r["kind"] == "drag" and r["key"] == "mesh.h_cut")
     assert row["range"] == "[1e-08, 0.2 R_c] cm" and row["default"] == "0.04 um"
+
+
+@pytest.mark.parametrize("kind", list(DEFAULTS))
+def test_params_scene_lists_every_key_with_the_default_the_code_uses(kind, capsys):
+    """``leuko params --scene KIND`` prints one line per key of the kind; each printed
+    default, read back as a scene file would give it, is the kind's default in CGS."""
+    import ast
+
+    from dolfinx_leuko.cli import main
+
+    assert main(["params", "--scene", kind]) == 0
+    lines = capsys.readouterr().out.splitlines()[1:]
+    printed = {ln[13:39].strip(): ln[40:74].strip() for ln in lines}
+    keys = {key.dotted: key for key in schema.KINDS[kind].keys}
+    assert set(printed) == set(keys)
+    for dotted, text in printed.items():
+        key = keys[dotted]
+        if text.startswith("parameters."):
+            value = None  # the default comes from the parameter named
+            assert text == f"parameters.{key.default_from}"
+        else:
+            try:
+                value = ast.literal_eval(text)
+            except (ValueError, SyntaxError):
+                value = text  # a string with its unit ("20 nm") or a choice
+        expected = DEFAULTS[kind][key.name]
+        if isinstance(expected, float):
+            expected = pytest.approx(expected, rel=1e-12)  # "20 nm" is 2.0000000000000003e-06 cm
+        assert key.resolve(value, P) == expected, dotted
