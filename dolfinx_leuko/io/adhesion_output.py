@@ -252,7 +252,7 @@ class Writer:
             self._csv = (f, csv.DictWriter(f, fieldnames=list(rows[0])))
 
     # -- the end ----------------------------------------------------------------------------
-    def summary(self, sim, stopped: str, wall: float, p) -> dict:
+    def summary(self, sim, stopped: str, times: dict, p) -> dict:
         """The summary entries (docs/model.md §7.4 and the scene's contract)."""
         rows = self.comm.bcast(self.rows, root=0)
         first = rows[0]
@@ -297,7 +297,7 @@ class Writer:
             "interior_remeshes": sim.interior.remeshes if self.comm.rank == 0 else None,
             "time_unit_s": sim.tstar,
             "stopped": stopped,
-            "wall_time_s": wall,
+            **times,  # wall_time_s, cpu_time_s (dolfinx_leuko.io.clock)
         }
 
     def plots(self) -> dict:

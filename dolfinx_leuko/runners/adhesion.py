@@ -64,6 +64,7 @@ from dolfinx_leuko.coupling.interior import ViscousCoupling
 from dolfinx_leuko.geometry.shapes import ShapeError
 from dolfinx_leuko.interrupt import stop_on_signal
 from dolfinx_leuko.io import adhesion_output as out_io
+from dolfinx_leuko.io.clock import Clock
 from dolfinx_leuko.io.progress import RunProgress
 from dolfinx_leuko.io.tables import provenance, write_json, write_resolved
 from dolfinx_leuko.log import logger
@@ -376,7 +377,7 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
     (:func:`dolfinx_leuko.io.adhesion_output.finished`) prints one line, writes nothing and
     returns the summary on disk.
     """
-    wall0 = time.perf_counter()
+    clock = Clock()
     cfg = scene.resolved()  # the tables in CGS (dolfinx_leuko.schema, SceneError)
     p = scene.physical()
     out_dir = Path(out_dir)
@@ -399,7 +400,7 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
         writer = out_io.Writer(out_dir, sim, comm, fields_every=cfg.fields_every, name=scene.name)
         _first_record(sim, writer, model, resume, st, functions)
         stopped = _iterate(sim, cfg, writer)
-        return _post_process(sim, writer, scene, p, cfg, model, out_dir, stopped, wall0)
+        return _post_process(sim, writer, scene, p, cfg, model, out_dir, stopped, clock)
     finally:
         sim.coupling.destroy()
         sim.shell.destroy()
@@ -474,13 +475,13 @@ def _iterate(sim: Adhesion, cfg, writer) -> str:
 
 
 def _post_process(sim: Adhesion, writer, scene: Scene, p, cfg, model, out_dir: Path,
-                  stopped: str, wall0: float) -> dict:
+                  stopped: str, clock: Clock) -> dict:
     """The last checkpoint and fields, the summary, the plots; returns the summary."""
     comm = sim.comm
     rank0 = comm.rank == 0
     writer.checkpoint(sim)
     writer.fields(sim, "end", force=True)
-    summary = writer.summary(sim, stopped, time.perf_counter() - wall0, p)
+    summary = writer.summary(sim, stopped, clock.times(comm), p)
     summary.update(scene=scene.name, kind="adhesion", onset_from_dyn_cm2=cfg.onset_from,
                    interrupted=sim.interrupted,
                    model=model.model_dump(),

@@ -16,7 +16,6 @@ Scene tables (their keys, units, defaults and ranges: ``dolfinx_leuko.schema.KIN
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +23,7 @@ import numpy as np
 from dolfinx_leuko.geometry import shapes
 from dolfinx_leuko.geometry.channel import ChannelSizes
 from dolfinx_leuko.io import plots
+from dolfinx_leuko.io.clock import Clock
 from dolfinx_leuko.io.tables import provenance, write_csv, write_json, write_resolved
 from dolfinx_leuko.log import logger
 from dolfinx_leuko.problems.exterior_flow import ExteriorFlow
@@ -115,7 +115,7 @@ def check(scene: Scene, cfg) -> None:
 
 def run(scene: Scene, out: Path, comm) -> dict:
     """Solve the exterior flow around the scene's cell and write the outputs to ``out``."""
-    t_start = time.perf_counter()
+    clock = Clock()
     cfg = scene.resolved()
     p = scene.physical()
     outline = outline_of(scene, cfg, p)
@@ -127,13 +127,13 @@ def run(scene: Scene, out: Path, comm) -> dict:
                     f"P{cfg.degree - 1}, {comm.size} rank(s)")
     flow = ExteriorFlow(comm, p, degree=cfg.degree, sizes=sizes, h_cut=h_cut)
     try:
-        return _solve_and_write(scene, out, comm, p, cfg, outline, flow, t_start)
+        return _solve_and_write(scene, out, comm, p, cfg, outline, flow, clock)
     finally:
         flow.flow.destroy()
 
 
 def _solve_and_write(scene: Scene, out: Path, comm, p, cfg, outline: shapes.Outline,
-                     flow: ExteriorFlow, t_start: float) -> dict:
+                     flow: ExteriorFlow, clock: Clock) -> dict:
     """The flow around ``outline``: its summary, wall and cell stress tables, fields, plot."""
     R = p.cell_radius
     h_cut = outline.start[1]
@@ -161,7 +161,7 @@ def _solve_and_write(scene: Scene, out: Path, comm, p, cfg, outline: shapes.Outl
         "newton_history": res.flow.newton.history,
         "mesh_s": res.mesh_seconds,
         "solve_s": res.flow.timings.solve,
-        "wall_time_s": time.perf_counter() - t_start,
+        **clock.times(comm),
         "ranks": comm.size,
         "parameters": p.values,
         "provenance": provenance(),

@@ -17,7 +17,6 @@ wetted); ``[solver] tol`` (shape change, units of R_c, default 1e-8), ``relax`` 
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +29,7 @@ from dolfinx_leuko.coupling.exterior import (
     shell_outline,
 )
 from dolfinx_leuko.geometry.channel import ChannelSizes
+from dolfinx_leuko.io.clock import Clock
 from dolfinx_leuko.io.tables import provenance, write_csv, write_json, write_resolved
 from dolfinx_leuko.log import logger
 from dolfinx_leuko.physics.kinetics import equilibrium_bond_density
@@ -190,7 +190,7 @@ def summarize(p, out: dict) -> dict:
 
 def run(scene: Scene, out_dir: Path, comm) -> dict:
     """Run an equilibrium scene: summary, shape, bond and traction tables, plot."""
-    t0 = time.perf_counter()
+    clock = Clock()
     cfg = scene.resolved()  # the tables in CGS (dolfinx_leuko.schema, SceneError)
     p = scene.physical()
 
@@ -207,7 +207,7 @@ def run(scene: Scene, out_dir: Path, comm) -> dict:
                               cfg.tol, cfg.relax, cfg.max_iterations, log)
     try:
         summary = {"scene": scene.name, "kind": "equilibrium", **summarize(p, state),
-                   "wall_time_s": time.perf_counter() - t0, "parameters": p.values,
+                   **clock.times(comm), "parameters": p.values,
                    "provenance": provenance(),
                    "paper": {"tension_zone_ratio": "0.02-0.04", "bond_tilt_deg": "45.5-65"}}
         R_um = p.cell_radius * 1e4

@@ -44,7 +44,6 @@ Scene tables: ``[shape] contact_length``; ``[load] pull`` (dyn/cm, default 2e-3)
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -52,6 +51,7 @@ from mpi4py import MPI
 
 import numpy as np
 
+from dolfinx_leuko.io.clock import Clock
 from dolfinx_leuko.io.tables import provenance, write_csv, write_json, write_resolved
 from dolfinx_leuko.log import logger
 from dolfinx_leuko.physics import kinetics as kin
@@ -329,7 +329,7 @@ def softest_eigenvalue(shell, iterations: int = 30) -> float:
 
 def run(scene: Scene, out: Path, comm) -> dict:
     """Run a peel scene and write N_b(S, t), Y(X, t), P_c(t), V_p(t) and the summary."""
-    t0 = time.perf_counter()
+    clock = Clock()
     cfg = scene.resolved()  # the tables in CGS (dolfinx_leuko.schema, SceneError)
     p = scene.physical()
     lc, pull = cfg.contact_length, cfg.pull
@@ -348,7 +348,7 @@ def run(scene: Scene, out: Path, comm) -> dict:
         "stopped": h.stopped, "stiffness_ratio_at_stop": h.stiffness_ratio,
         "steps": h.steps, "initial_bond_density_cm2": KineticsData.from_parameters(p).initial,
         "contact_length_um": lc * 1e4, "pull_dyn_cm": pull,
-        "wall_time_s": time.perf_counter() - t0, "parameters": p.values,
+        **clock.times(comm), "parameters": p.values,
         "provenance": provenance(),
     }
     edge_um = [np.nan if e is None else e * R_um for e in h.edge]
