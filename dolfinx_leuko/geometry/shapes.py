@@ -202,23 +202,39 @@ def from_points(xy: np.ndarray, h_cut: float) -> Outline:
                    area=area_full, centroid=(float(cx), float(cyc)))
 
 
-def _self_intersects(xy: np.ndarray) -> bool:
-    """Whether a closed polygon has two non-adjacent edges that cross."""
+def _self_intersects(xy: np.ndarray, block: int = 512) -> bool:
+    """Whether a closed polygon has two non-adjacent edges that cross.
+
+    Edges i (p_i → q_i) and j cross when each separates the other's ends: the orientation
+    o(i, j) = sign((q_i − p_i) × (p_j − p_i)) and its analogue for q_j differ in sign, and so do
+    o(j, i) and its analogue. All pairs j ≥ i + 2 (not the first with the last edge) are
+    tested at once, ``block`` rows of edges at a time. First a sufficient test: if every edge
+    turns the same way about the vertices' mean c (each in (0, π)) and they wind once about it,
+    the polygon is star-shaped about c, its edges lie in disjoint sectors, and none cross.
+    """
     p, q = xy, np.roll(xy, -1, axis=0)
     n = len(xy)
+    r = p - p.mean(axis=0)
+    r1 = np.roll(r, -1, axis=0)
+    turn = r[:, 0] * r1[:, 1] - r[:, 1] * r1[:, 0]
+    if np.all(turn > 0) or np.all(turn < 0):
+        winding = np.arctan2(turn, (r * r1).sum(axis=1)).sum() / (2 * np.pi)
+        if abs(abs(winding) - 1.0) < 1e-9:
+            return False
+    e = q - p
 
-    def orient(a, b, c):
-        return np.sign((b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1])
-                       - (b[..., 1] - a[..., 1]) * (c[..., 0] - a[..., 0]))
+    def orient(rows: slice, pts: np.ndarray) -> np.ndarray:
+        """sign((q_i − p_i) × (x_j − p_i)) for the edges i in ``rows`` and the points x_j."""
+        a, d = p[rows, None, :], e[rows, None, :]
+        return np.sign(d[..., 0] * (pts[None, :, 1] - a[..., 1])
+                       - d[..., 1] * (pts[None, :, 0] - a[..., 0]))
 
-    for i in range(n):
-        j = np.arange(i + 2, n if i > 0 else n - 1)
-        if len(j) == 0:
-            continue
-        d1 = orient(p[i], q[i], p[j])
-        d2 = orient(p[i], q[i], q[j])
-        d3 = orient(p[j], q[j], p[i][None, :])
-        d4 = orient(p[j], q[j], q[i][None, :])
-        if np.any((d1 * d2 < 0) & (d3 * d4 < 0)):
-            return True
-    return False
+    o_p, o_q = np.empty((n, n)), np.empty((n, n))  # o_p[i, j] = o(edge i, p_j)
+    for start in range(0, n, block):
+        rows = slice(start, min(n, start + block))
+        o_p[rows], o_q[rows] = orient(rows, p), orient(rows, q)
+    cross = (o_p * o_q < 0) & (o_p.T * o_q.T < 0)
+    pairs = np.triu(np.ones((n, n), dtype=bool), k=2)
+    if n > 1:
+        pairs[0, n - 1] = False  # the first and the last edge share p_0
+    return bool(np.any(cross & pairs))
