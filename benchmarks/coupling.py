@@ -44,6 +44,11 @@ class Frozen:
     def add_residual(self, b):
         b.axpy(1.0, self.y)
 
+    pattern = None  # adds nothing to the Jacobian
+
+    def start_jacobian(self, A_):
+        return False
+
     def add_jacobian(self, A_):
         pass
 

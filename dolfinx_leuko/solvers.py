@@ -93,7 +93,8 @@ def _newton_loop(assemble_residual: Callable, assemble_jacobian: Callable, updat
                  b: PETSc.Vec, dx: PETSc.Vec, ksp: PETSc.KSP, rtol: float, atol: float,
                  stol: float, max_it: int, max_step: float | None, context: str,
                  on_iterate: Callable | None = None,
-                 stall_atol: float | None = None) -> NewtonResult:
+                 stall_atol: float | None = None,
+                 linear: Callable | None = None) -> NewtonResult:
     """The Newton iteration shared by :func:`newton` and :func:`newton_block`.
 
     ``assemble_residual()`` fills ``b`` with F(u) (boundary rows set), ``assemble_jacobian()``
@@ -103,7 +104,11 @@ def _newton_loop(assemble_residual: Callable, assemble_jacobian: Callable, updat
     problem, e.g. a nearly inextensible ring). ``max_step`` caps ‖δ‖∞ (a damped step).
     ``stall_atol``: also converged when ‖F‖ < stall_atol has not halved over three
     iterations (the round-off floor of a stiff problem, which scales with its stiffness).
+    ``linear(b, dx, context)``: the linear solve (default: ``ksp``, checked).
     """
+    if linear is None:
+        def linear(rhs, x, context):
+            return solve_linear(ksp, rhs, x, context=context)
     res = NewtonResult(0)
     for it in range(max_it + 1):
         t0 = time.perf_counter()
@@ -129,8 +134,7 @@ def _newton_loop(assemble_residual: Callable, assemble_jacobian: Callable, updat
         b.scale(-1.0)
         t1 = time.perf_counter()
         res.assembly_s += t1 - t0
-        res.linear_iterations.append(
-            solve_linear(ksp, b, dx, context=f"{context} Newton step {it + 1}"))
+        res.linear_iterations.append(linear(b, dx, f"{context} Newton step {it + 1}"))
         res.solve_s += time.perf_counter() - t1
         m = dx.norm(PETSc.NormType.INFINITY)
         if max_step is not None and m > max_step:
@@ -192,57 +196,151 @@ def newton(residual: fem.Form, jacobian: fem.Form, u: fem.Function, bcs: list,
         du.destroy()
 
 
+class BlockNewton:
+    """Newton's method for a block system F_i(u_0, ..., u_m) = 0 (no Dirichlet conditions),
+    with its matrix and LU factorisation kept from one solve to the next.
+
+    The blocks are assembled into one monolithic PETSc matrix (MUMPS copes with the zero
+    diagonal blocks of the multipliers), created once: its pattern is the forms' plus that
+    of ``extra`` (a condensed operator that is not a UFL form: ``extra.add_residual(b)``,
+    ``extra.add_jacobian(A)``, ``extra.start_jacobian(A)``: A ← its matrix if A holds
+    its pattern; ``extra.pattern``), made anew only when that pattern changes.
+
+    ``reuse_factor``: the Jacobian is assembled at every iteration as before, but the LU
+    factorisation of an earlier Jacobian (of this solve or of an earlier one) preconditions
+    GMRES on it (right-preconditioned: the true residual is tested, to ``linear_rtol``). A
+    GMRES solve that has not converged in ``reuse_its`` iterations is replaced by a direct
+    solve with a fresh factorisation, and one that needed more than half of them asks for a
+    fresh one at the next iteration. A fresh factorisation is applied directly, as without
+    reuse. The Newton iteration and its tests are those of :func:`_newton_loop`, so the
+    answer is the same to the Newton tolerance.
+    """
+
+    def __init__(self, residuals: list, jacobians: list[list], functions: list[fem.Function],
+                 ksp: PETSc.KSP, reuse_factor: bool = False, reuse_its: int = 12,
+                 linear_rtol: float = 1e-9):
+        from dolfinx.cpp.la.petsc import get_local_vectors
+
+        self._local = get_local_vectors
+        self.residuals, self.jacobians, self.functions = residuals, jacobians, functions
+        self.maps = [(f.function_space.dofmap.index_map, f.function_space.dofmap.index_map_bs)
+                     for f in functions]
+        self.comm = functions[0].function_space.mesh.comm
+        self.ksp = ksp  # the direct solve (its PC holds the factorisation)
+        self.A: PETSc.Mat | None = None
+        self._pattern = None  # the extra operator's pattern that A holds
+        self.b = fem_petsc.create_vector_block(residuals)
+        self.dx = fem_petsc.create_vector_block(residuals)
+        self.reuse_factor = reuse_factor
+        self.reuse_its = reuse_its
+        self.gmres: PETSc.KSP | None = None
+        if reuse_factor:
+            g = self.gmres = PETSc.KSP().create(self.comm)
+            g.setType("gmres")
+            g.setPC(ksp.getPC())
+            g.setPCSide(PETSc.PC.Side.RIGHT)
+            g.setTolerances(rtol=linear_rtol, atol=0.0, max_it=reuse_its)
+            g.setGMRESRestart(reuse_its)
+        self.fresh = True  # the next linear solve factorises
+        self.factorisations = 0
+        self.krylov_solves = 0
+
+    def refresh(self) -> None:
+        """Factorise the Jacobian at the next iteration (e.g. to use the factor afterwards)."""
+        self.fresh = True
+
+    def _matrix(self, extra) -> PETSc.Mat:
+        key = None if extra is None else extra.pattern
+        if self.A is None or key != self._pattern:
+            if self.A is not None:
+                self.A.destroy()
+            self.A = fem_petsc.create_matrix_block(self.jacobians)
+            self._pattern = key
+            self._first = extra is not None  # the union of the patterns on the first add
+            self.fresh = True
+            # a new matrix: the factorisation of the old one is dropped (PCReset), so that a
+            # state counter that happens to match cannot make PETSc keep it
+            self.ksp.reset()
+            self.ksp.setOperators(self.A)
+            if self.gmres is not None:
+                self.gmres.setOperators(self.A)
+        return self.A
+
+    def _linear(self, b: PETSc.Vec, dx: PETSc.Vec, context: str) -> int:
+        pc = self.ksp.getPC()
+        if not self.fresh and self.gmres is not None:
+            pc.setReusePreconditioner(True)
+            self.gmres.solve(b, dx)
+            its = self.gmres.getIterationNumber()
+            if self.gmres.getConvergedReason() > 0:
+                self.krylov_solves += 1
+                self.fresh = its > self.reuse_its // 2
+                dx.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+                return its
+        pc.setReusePreconditioner(False)
+        self.fresh = True  # until the factorisation has succeeded
+        its = solve_linear(self.ksp, b, dx, context=context)
+        self.factorisations += 1
+        self.fresh = False
+        return its
+
+    def solve(self, rtol: float = 1e-10, atol: float = 1e-12, max_it: int = 25,
+              context: str = "", max_step: float | None = None, stol: float = 1e-13,
+              extra=None, stall_atol: float | None = None) -> NewtonResult:
+        """Newton from the functions' current values; convergence as in :func:`_newton_loop`."""
+        A, b, functions = self._matrix(extra), self.b, self.functions
+        residuals, jacobians = self.residuals, self.jacobians
+
+        def assemble_residual():
+            with b.localForm() as bl:
+                bl.set(0.0)
+            fem_petsc.assemble_vector_block(b, residuals, jacobians, bcs=[])
+            if extra is not None:
+                extra.add_residual(b)
+            b.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+
+        def assemble_jacobian():
+            # A ← the extra operator, the forms added to it; or, on a new matrix, the
+            # forms, then the extra added (A takes the union of the patterns)
+            kept = extra is not None and not self._first and extra.start_jacobian(A)
+            if not kept:
+                A.zeroEntries()
+            fem_petsc.assemble_matrix_block(A, jacobians, bcs=[])
+            A.assemble()
+            if extra is not None and not kept:
+                extra.add_jacobian(A)
+                self._first = False
+
+        def update(d):
+            xmax = 0.0
+            for f, part in zip(functions, self._local(d, self.maps)):
+                n = len(part)
+                f.x.array[:n] += part
+                f.x.scatter_forward()
+                xmax = max(xmax, float(np.abs(f.x.array[:n]).max()) if n else 0.0)
+            return self.comm.allreduce(xmax, op=MPI.MAX)
+
+        return _newton_loop(assemble_residual, assemble_jacobian, update, b, self.dx, self.ksp,
+                            rtol, atol, stol, max_it, max_step, context,
+                            stall_atol=stall_atol, linear=self._linear)
+
+    def destroy(self) -> None:
+        """Free the PETSc objects (not the direct KSP, which the caller owns)."""
+        for obj in (self.A, self.b, self.dx, self.gmres):
+            if obj is not None:
+                obj.destroy()
+        self.A = self.gmres = None
+
+
 def newton_block(residuals: list, jacobians: list[list], functions: list[fem.Function],
                  ksp: PETSc.KSP, rtol: float = 1e-10, atol: float = 1e-12, max_it: int = 25,
                  context: str = "", max_step: float | None = None,
                  stol: float = 1e-13, extra=None,
                  stall_atol: float | None = None) -> NewtonResult:
-    """Newton's method for a block system F_i(u_0, ..., u_m) = 0 (no Dirichlet conditions).
-
-    The blocks are assembled into one monolithic PETSc matrix (MUMPS copes with the zero
-    diagonal blocks of the multipliers). ``extra``, if given, adds terms that are not UFL
-    forms (a condensed operator): ``extra.add_residual(b)`` and ``extra.add_jacobian(A)``
-    act on the assembled monolithic vector and matrix. Convergence as in
-    :func:`_newton_loop`.
-    """
-    from dolfinx.cpp.la.petsc import get_local_vectors
-
-    maps = [(f.function_space.dofmap.index_map, f.function_space.dofmap.index_map_bs)
-            for f in functions]
-    A = fem_petsc.create_matrix_block(jacobians)
-    b = fem_petsc.create_vector_block(residuals)
-    dx = fem_petsc.create_vector_block(residuals)
-    comm = functions[0].function_space.mesh.comm
-
-    def assemble_residual():
-        with b.localForm() as bl:
-            bl.set(0.0)
-        fem_petsc.assemble_vector_block(b, residuals, jacobians, bcs=[])
-        if extra is not None:
-            extra.add_residual(b)
-        b.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
-
-    def assemble_jacobian():
-        A.zeroEntries()
-        fem_petsc.assemble_matrix_block(A, jacobians, bcs=[])
-        A.assemble()
-        if extra is not None:
-            extra.add_jacobian(A)
-
-    def update(d):
-        xmax = 0.0
-        for f, part in zip(functions, get_local_vectors(d, maps)):
-            n = len(part)
-            f.x.array[:n] += part
-            f.x.scatter_forward()
-            xmax = max(xmax, float(np.abs(f.x.array[:n]).max()) if n else 0.0)
-        return comm.allreduce(xmax, op=MPI.MAX)
-
+    """One Newton solve of a block system (:class:`BlockNewton`, a direct solve per
+    iteration), its matrix and vectors freed afterwards."""
+    newton = BlockNewton(residuals, jacobians, functions, ksp)
     try:
-        ksp.setOperators(A)
-        return _newton_loop(assemble_residual, assemble_jacobian, update, b, dx, ksp, rtol,
-                            atol, stol, max_it, max_step, context, stall_atol=stall_atol)
+        return newton.solve(rtol, atol, max_it, context, max_step, stol, extra, stall_atol)
     finally:
-        A.destroy()
-        b.destroy()
-        dx.destroy()
+        newton.destroy()

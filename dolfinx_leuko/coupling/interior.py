@@ -79,6 +79,9 @@ class ViscousCoupling:
         self.coupled_dofs = np.zeros(0, dtype=np.int64)
         self._y: PETSc.Vec | None = None  # K z, reused (the layout of K never changes)
         self.dt = None
+        self._pattern = None
+        self._T: PETSc.Mat | None = None  # K in the Jacobian's pattern (start_jacobian)
+        self._version = self._T_version = 0
         self._table()
 
     def _table(self) -> None:
@@ -203,17 +206,18 @@ class ViscousCoupling:
         lo, hi = z.getOwnershipRange()
         n_local, n_global = z.getLocalSize(), z.getSize()
         mine = np.flatnonzero((cols >= lo) & (cols < hi))
+        mine = mine[np.argsort(cols[mine])]  # this rank's rows, in increasing order
         order = np.argsort(cols)
-        indptr = np.zeros(n_local + 1, dtype=PETSc.IntType)
         counts = np.zeros(n_local, dtype=PETSc.IntType)
         counts[cols[mine] - lo] = len(cols)
-        indptr[1:] = np.cumsum(counts)
-        indices = np.zeros(indptr[-1], dtype=PETSc.IntType)
-        data = np.zeros(indptr[-1])
-        for r in mine:
-            row = cols[r] - lo
-            indices[indptr[row]:indptr[row + 1]] = cols[order]
-            data[indptr[row]:indptr[row + 1]] = Kc[r, order]
+        indptr = np.concatenate([[0], np.cumsum(counts)]).astype(PETSc.IntType)
+        indices = np.tile(cols[order], len(mine)).astype(PETSc.IntType)
+        data = np.ascontiguousarray(Kc[mine][:, order]).ravel()
+        self._pattern = (len(cols), hash(cols.tobytes()))
+        self._rows = cols[mine].astype(PETSc.IntType)
+        self._columns = cols[order].astype(PETSc.IntType)
+        self._block = data.reshape(len(mine), len(cols))
+        self._version += 1  # K's values changed (Δt, or D rebuilt)
         if self.K is not None:
             self.K.destroy()
         self.K = PETSc.Mat().createAIJ(((n_local, n_global), (n_local, n_global)),
@@ -248,9 +252,35 @@ class ViscousCoupling:
         self.K.mult(z, self._y)
         b.axpy(1.0, self._y)
 
+    @property
+    def pattern(self) -> tuple:
+        """What fixes the pattern of K: its coupled dofs (a new pattern only at a remesh)."""
+        return self._pattern
+
+    def start_jacobian(self, A: PETSc.Mat) -> bool:
+        """A ← K, zero elsewhere, if A holds K's pattern (:meth:`add_jacobian` has been
+        called on it): the forms' terms are then added to it. Copies a kept matrix,
+        refreshed when K changes (once a step). False (A untouched) if there is none."""
+        T = self._T
+        if T is None:
+            return False
+        if self._T_version != self._version:
+            T.zeroEntries()
+            T.setValues(self._rows, self._columns, self._block,
+                        addv=PETSc.InsertMode.ADD_VALUES)
+            T.assemble()
+            self._T_version = self._version
+        T.copy(A, structure=PETSc.Mat.Structure.SAME_NONZERO_PATTERN)
+        return True
+
     def add_jacobian(self, A: PETSc.Mat) -> None:
-        """A += K (the union of the patterns on the first call of a matrix)."""
+        """A += K, A taking the union of the patterns; K is kept in that pattern for
+        :meth:`start_jacobian`."""
         A.axpy(1.0, self.K, structure=PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)
+        if self._T is not None:
+            self._T.destroy()
+        self._T = A.duplicate(copy=False)
+        self._T_version = -1  # filled at the first start_jacobian
 
     # -- what the interior does -------------------------------------------------------------
     def boundary_velocity(self) -> np.ndarray | None:
@@ -264,7 +294,7 @@ class ViscousCoupling:
 
     def destroy(self) -> None:
         """Free the PETSc objects."""
-        for obj in (self.K, self._z, self._y):
+        for obj in (self.K, self._z, self._y, self._T):
             if obj is not None:
                 obj.destroy()
-        self.K = self._z = self._y = None
+        self.K = self._z = self._y = self._T = None

@@ -38,7 +38,7 @@ from dolfinx_leuko.geometry.ring import RingMesh, sigma_of
 from dolfinx_leuko.physics import shell as phys
 from dolfinx_leuko.physics import springs as bond_physics
 from dolfinx_leuko.real_space import real_functionspace
-from dolfinx_leuko.solvers import NewtonResult, direct_solver, newton_block
+from dolfinx_leuko.solvers import BlockNewton, NewtonResult, direct_solver
 
 QUADRATURE = 6
 # Newton accepts a residual that stalls below this (units B/R_c²; the drag on the cell is
@@ -191,6 +191,9 @@ class Shell:
         # QAMD ordering: the real-space multipliers make dense rows (halves the solve time);
         # workspace +200 %: the condensed interior operator adds a dense block (pivoting fill)
         self.ksp = direct_solver(comm, prefix, mumps_icntl={7: 6, 14: 200})
+        # the matrix and its factorisation kept between solves; an old factor preconditions
+        # GMRES on the new Jacobian (solvers.BlockNewton)
+        self.newton = BlockNewton(self.F, self.J, self.w, self.ksp, reuse_factor=True)
         self.last: NewtonResult | None = None
         self.coupling = None  # a condensed operator added to the u equations (interior flow)
         self._compiled: dict = {}  # forms of other modules on this shell (:meth:`compiled`)
@@ -227,9 +230,9 @@ class Shell:
     def solve(self, context: str = "shell", rtol: float = 1e-10, atol: float = 1e-11,
               max_it: int = 30, max_step: float | None = None) -> NewtonResult:
         """Newton on the block system; raises SolverError with the residual history."""
-        self.last = newton_block(self.F, self.J, self.w, self.ksp, rtol=rtol, atol=atol,
-                                 max_it=max_it, context=context, max_step=max_step,
-                                 extra=self.coupling, stall_atol=STALL_ATOL)
+        self.last = self.newton.solve(rtol=rtol, atol=atol, max_it=max_it, context=context,
+                                      max_step=max_step, extra=self.coupling,
+                                      stall_atol=STALL_ATOL)
         return self.last
 
     def snapshot(self) -> list[np.ndarray]:
@@ -354,6 +357,7 @@ class Shell:
 
     def destroy(self) -> None:
         """Free the PETSc solver."""
+        self.newton.destroy()
         self.ksp.destroy()
 
 

@@ -304,6 +304,7 @@ def softest_eigenvalue(shell, iterations: int = 30) -> float:
     undone); a value near zero marks a limit point of the quasi-static branch.
     """
     snap = shell.snapshot()
+    shell.newton.refresh()
     try:  # one Newton step assembles and factorises J at the current state
         shell.solve(context="tangent stiffness", rtol=0.0, atol=0.0, max_it=1)
     except SolverError:

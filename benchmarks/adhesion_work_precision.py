@@ -1,0 +1,239 @@
+"""Adhesion work-precision: the default scene's error against its CPU time, level by level.
+
+    ./leuko bench adhesion-work-precision [--levels 0 1 2 3] [--repeat 3]
+                                          [--old REV_OR_TREE] [--json F] [--out DIR]
+                                          [--set key=value ...]
+
+Level k refines everything together by f = 2^(-(k - 1)/2) (level 1 is the default scene):
+the shell element at the contact (``mesh.edge``), the interior mesh (``interior_size``,
+``interior_fine``) and its rebuild tolerance (``interior_tol``), the step tolerances
+(``shape_tol``, ``flow_tol``, ``max_change``, ``max_log_change``) and, from level 3, the
+exterior mesh level. Each run goes to t_p (``after_peeling = 0 s``) as its own process; its
+CPU time is the child process's (user + system, from ``getrusage``), ``--repeat`` times
+(the median is kept). The reference is the finest level; where the three finest levels give
+an order p of convergence, a Richardson estimate t_ref = t_h + (t_h - t_2h)/(r^p - 1),
+r = √2, is given beside it. The errors of t_p, L_c(t_p) and H_c/W_c(t_p) are relative to
+the reference.
+
+``--old``: the same levels with another version of the code, run in the same invocation
+(a git revision, checked out as a worktree under ``DIR/old-tree``, or a folder that holds
+one), so that the ratio of CPU times at equal error is measured side by side.
+Writes ``DIR/adhesion_work_precision.{md,json,png}``; each run keeps its folder under
+``DIR/runs/``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _common as bench  # noqa: E402
+from fidelity import child_env  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_LEVEL = 1
+R = math.sqrt(2.0)
+QUANTITIES = {"tp": "peeling_time_s", "lc": "contact_length_tp_um", "hw": "shape_ratio_tp"}
+
+
+def level_sets(k: int) -> list[str]:
+    """The ``--set`` items of level k (none for the default level)."""
+    if k == DEFAULT_LEVEL:
+        return []
+    f = 2.0 ** (-(k - DEFAULT_LEVEL) / 2.0)
+    nm = {"mesh.edge": 20.0, "mesh.interior_fine": 160.0, "mesh.interior_tol": 10.0,
+          "time.shape_tol": 20.0, "time.flow_tol": 20.0}
+    out = [f"{key}={v * f:.6g} nm" for key, v in nm.items()]
+    out += [f"mesh.interior_size={0.6 * f:.6g} um", f"time.max_change={0.02 * f:.6g}",
+            f"time.max_log_change={0.1 * f:.6g}", f"mesh.level={max(0, (k - 1) // 2)}"]
+    return out
+
+
+def old_tree(spec: str, out: Path) -> Path:
+    """The folder of the old code: ``spec`` itself, or a worktree of revision ``spec``."""
+    if Path(spec, "dolfinx_leuko").is_dir():
+        return Path(spec).resolve()
+    tree = out / "old-tree"
+    if tree.exists():
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)],
+                       capture_output=True)
+    r = subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), spec],
+                       capture_output=True, text=True)
+    if r.returncode != 0:
+        bench.error("adhesion-work-precision", f"--old {spec}: {r.stderr.strip()}")
+    return tree
+
+
+def run_once(tree: Path, sets: list[str], out: Path) -> dict:
+    """One run of the default scene by the code in ``tree``; its summary and CPU time."""
+    out.mkdir(parents=True, exist_ok=True)
+    cmd = [sys.executable, "-m", "dolfinx_leuko", "run", "--out", str(out),
+           "--set", "time.after_peeling=0 s"]
+    for s in sets:
+        cmd += ["--set", s]
+    env = child_env()
+    env["PYTHONPATH"] = str(tree)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    with open(out / "run.log", "w") as log:
+        rc = subprocess.call(cmd, cwd=tree, stdout=log, stderr=subprocess.STDOUT, env=env)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    row = {"returncode": rc, "wall_time_s": wall,
+           "cpu_time_s": (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)}
+    try:
+        s = json.loads((out / "summary.json").read_text())
+    except (OSError, ValueError) as e:
+        row["stopped"] = f"no summary ({e})"
+        return row
+    row.update({k: s.get(v) for k, v in QUANTITIES.items()}, steps=s.get("steps"),
+               stopped=s.get("stopped"))
+    return row
+
+
+def run_levels(name: str, tree: Path, levels: list[int], repeat: int, extra: list[str],
+               out: Path) -> list[dict]:
+    """Every level ``repeat`` times (the median CPU and wall times kept)."""
+    rows = []
+    for k in levels:
+        runs = [run_once(tree, level_sets(k) + extra, out / "runs" / f"{name}-L{k}-{i}")
+                for i in range(repeat)]
+        row = dict(runs[0], label=f"L{k}", level=k,
+                   cpu_time_s=statistics.median(r["cpu_time_s"] for r in runs),
+                   wall_time_s=statistics.median(r["wall_time_s"] for r in runs),
+                   cpu_times_s=[r["cpu_time_s"] for r in runs])
+        same = all(r.get("tp") == runs[0].get("tp") for r in runs)
+        row["repeat_identical"] = same
+        print(f"bench adhesion-work-precision: {name} L{k}: t_p = {row.get('tp')} s, "
+              f"cpu {row['cpu_time_s']:.1f} s (median of {repeat})", flush=True)
+        rows.append(row)
+    return rows
+
+
+def richardson(rows: list[dict], key: str) -> float | None:
+    """The extrapolated value from the three finest levels, if they converge monotonically."""
+    vals = [r.get(key) for r in rows[-3:]]
+    if len(vals) < 3 or any(v is None for v in vals):
+        return None
+    d1, d2 = vals[1] - vals[0], vals[2] - vals[1]
+    if d1 == 0 or d2 == 0 or d1 * d2 < 0 or abs(d2) >= abs(d1):
+        return None
+    p = math.log(abs(d1 / d2)) / math.log(R)
+    return vals[2] + d2 / (R**p - 1.0)
+
+
+def errors(rows: list[dict], ref: dict) -> None:
+    """Relative errors against the reference values (in place)."""
+    for r in rows:
+        for q in QUANTITIES:
+            v, x = r.get(q), ref.get(q)
+            r[f"{q}_error"] = None if v is None or x in (None, 0) else abs(v - x) / abs(x)
+
+
+def speedup(new: list[dict], old: list[dict]) -> float | None:
+    """CPU(old)/CPU(new) at equal t_p error: the old curve interpolated (log-log) at each
+    new level's error, the smallest such ratio over the levels where both are defined."""
+    pts = sorted((r["tp_error"], r["cpu_time_s"]) for r in old
+                 if r.get("tp_error") not in (None, 0.0))
+    out = []
+    for r in new:
+        e = r.get("tp_error")
+        if e in (None, 0.0) or len(pts) < 2 or not pts[0][0] <= e <= pts[-1][0]:
+            continue
+        for (e0, c0), (e1, c1) in zip(pts, pts[1:]):
+            if e0 <= e <= e1 and e0 != e1:
+                w = math.log(e / e0) / math.log(e1 / e0)
+                out.append(math.exp((1 - w) * math.log(c0) + w * math.log(c1))
+                           / r["cpu_time_s"])
+                break
+    return min(out) if out else None
+
+
+COLUMNS = [("code", "code"), ("level", "label"), ("steps", "steps"),
+           ("t_p (s)", ("tp", ".5f")), ("L_c(t_p) (µm)", ("lc", ".4f")),
+           ("H_c/W_c(t_p)", ("hw", ".4f")), ("t_p error", ("tp_error", ".1e")),
+           ("L_c error", ("lc_error", ".1e")), ("H/W error", ("hw_error", ".1e")),
+           ("CPU (s)", ("cpu_time_s", ".1f")), ("wall (s)", ("wall_time_s", ".1f"))]
+
+
+def plot(doc: dict, path: Path) -> None:
+    """Error of t_p against CPU time, one curve per code; the default level marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    for name, rows, style in (("this code", doc["levels"], "o-"),
+                              ("old", doc.get("old", {}).get("levels", []), "s--")):
+        pts = [(r["cpu_time_s"], r["tp_error"], r["level"]) for r in rows
+               if r.get("tp_error")]
+        if not pts:
+            continue
+        ax.loglog([p[0] for p in pts], [p[1] for p in pts], style, label=name)
+        for c, e, k in pts:
+            if k == doc["default_level"]:
+                ax.plot(c, e, "k*", ms=12)
+    ax.set_xlabel("CPU time (s)")
+    ax.set_ylabel("relative error of t_p")
+    ax.set_title("default scene: work against precision (★ the default)")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main() -> None:
+    ap = bench.parser(__doc__, "adhesion-work-precision", scene=True)
+    ap.add_argument("--levels", type=int, nargs="+", default=[0, 1, 2, 3])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--old", metavar="REV_OR_TREE", help="also run this version of the code")
+    args = bench.parse(ap)
+    if os.environ.get("OMPI_COMM_WORLD_SIZE", "1") != "1":
+        bench.error("adhesion-work-precision", "runs its scenes one at a time, in serial: "
+                    "no --np")
+    levels = sorted(set(args.levels))
+    if levels[0] < 0 or levels[-1] > 5 or len(levels) < 1:
+        bench.error("adhesion-work-precision", f"--levels {levels}: each in 0..5")
+    out = Path(args.out).resolve()
+    doc = {"levels": run_levels("new", ROOT, levels, args.repeat, args.set, out),
+           "default_level": f"L{DEFAULT_LEVEL}"}
+    if args.old:
+        doc["old"] = {"code": args.old, "levels": run_levels(
+            "old", old_tree(args.old, out), levels, args.repeat, args.set, out)}
+    ref = dict(doc["levels"][-1])
+    doc["reference"] = {"level": ref["label"], **{q: ref.get(q) for q in QUANTITIES},
+                        "richardson": {q: richardson(doc["levels"], q) for q in QUANTITIES}}
+    errors(doc["levels"], ref)
+    if "old" in doc:
+        errors(doc["old"]["levels"], ref)
+        doc["speedup_at_equal_error"] = speedup(doc["levels"], doc["old"]["levels"])
+        same = [o["cpu_time_s"] / n["cpu_time_s"] for n, o in
+                zip(doc["levels"], doc["old"]["levels"])]
+        doc["cpu_ratio_old_new_per_level"] = same
+    rows = [dict(r, code="this code") for r in doc["levels"]]
+    rows += [dict(r, code=f"old ({args.old})") for r in doc.get("old", {}).get("levels", [])]
+    lines = [f"Reference: level {ref['label']} (Richardson: "
+             + ", ".join(f"{q} {bench.fmt(v, '.6g')}"
+                         for q, v in doc["reference"]["richardson"].items()) + ")", ""]
+    lines += bench.table(COLUMNS, rows)
+    if "old" in doc:
+        lines += ["", "CPU old/new per level: "
+                  + ", ".join(f"{x:.2f}" for x in doc["cpu_ratio_old_new_per_level"])
+                  + f"; at equal t_p error: {bench.fmt(doc['speedup_at_equal_error'], '.2f')}"]
+    bench.write_markdown(out / "adhesion_work_precision.md", lines)
+    bench.write_json(out / "adhesion_work_precision.json", doc)
+    bench.write_json(args.json, doc)
+    plot(doc, out / "adhesion_work_precision.png")
+
+
+if __name__ == "__main__":
+    main()
