@@ -18,7 +18,8 @@ the reference.
 ``--old``: the same levels with another version of the code, run in the same invocation
 (a git revision, checked out as a worktree under ``DIR/old-tree``, or a folder that holds
 one), so that the ratio of CPU times at equal error is measured side by side.
-Writes ``DIR/adhesion_work_precision.{md,json,png}``; each run keeps its folder under
+Writes ``DIR/adhesion_work_precision.{md,json,png}`` (after each level: the levels so far,
+the finest of them the reference); each run keeps its folder under
 ``DIR/runs/``.
 """
 
@@ -99,22 +100,34 @@ def run_once(tree: Path, sets: list[str], out: Path) -> dict:
     return row
 
 
-def run_levels(name: str, tree: Path, levels: list[int], repeat: int, extra: list[str],
-               out: Path) -> list[dict]:
-    """Every level ``repeat`` times (the median CPU and wall times kept)."""
-    rows = []
+def _median_row(runs: list[dict], k: int) -> dict:
+    row = dict(runs[0], label=f"L{k}", level=k,
+               cpu_time_s=statistics.median(r["cpu_time_s"] for r in runs),
+               wall_time_s=statistics.median(r["wall_time_s"] for r in runs),
+               cpu_times_s=[r["cpu_time_s"] for r in runs])
+    row["repeat_identical"] = all(r.get("tp") == runs[0].get("tp") for r in runs)
+    return row
+
+
+def run_levels(trees: dict[str, Path], levels: list[int], repeat: int, extra: list[str],
+               out: Path, done=None) -> dict[str, list[dict]]:
+    """Every level ``repeat`` times with each code, the codes taking turns run by run (so
+    that both see the same load of the machine); the median CPU and wall times kept.
+    ``done(rows)`` is called after each level (the results so far are written)."""
+    rows: dict[str, list[dict]] = {name: [] for name in trees}
     for k in levels:
-        runs = [run_once(tree, level_sets(k) + extra, out / "runs" / f"{name}-L{k}-{i}")
-                for i in range(repeat)]
-        row = dict(runs[0], label=f"L{k}", level=k,
-                   cpu_time_s=statistics.median(r["cpu_time_s"] for r in runs),
-                   wall_time_s=statistics.median(r["wall_time_s"] for r in runs),
-                   cpu_times_s=[r["cpu_time_s"] for r in runs])
-        same = all(r.get("tp") == runs[0].get("tp") for r in runs)
-        row["repeat_identical"] = same
-        print(f"bench adhesion-work-precision: {name} L{k}: t_p = {row.get('tp')} s, "
-              f"cpu {row['cpu_time_s']:.1f} s (median of {repeat})", flush=True)
-        rows.append(row)
+        runs: dict[str, list[dict]] = {name: [] for name in trees}
+        for i in range(repeat):
+            for name, tree in trees.items():
+                runs[name].append(run_once(tree, level_sets(k) + extra,
+                                           out / "runs" / f"{name}-L{k}-{i}"))
+        for name in trees:
+            row = _median_row(runs[name], k)
+            print(f"bench adhesion-work-precision: {name} L{k}: t_p = {row.get('tp')} s, "
+                  f"cpu {row['cpu_time_s']:.1f} s (median of {repeat})", flush=True)
+            rows[name].append(row)
+        if done is not None:
+            done(rows)
     return rows
 
 
@@ -185,7 +198,8 @@ def plot(doc: dict, path: Path) -> None:
     ax.set_xlabel("CPU time (s)")
     ax.set_ylabel("relative error of t_p")
     ax.set_title("default scene: work against precision (★ the default)")
-    ax.legend()
+    if ax.lines:
+        ax.legend()
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -204,11 +218,18 @@ def main() -> None:
     if levels[0] < 0 or levels[-1] > 5 or len(levels) < 1:
         bench.error("adhesion-work-precision", f"--levels {levels}: each in 0..5")
     out = Path(args.out).resolve()
-    doc = {"levels": run_levels("new", ROOT, levels, args.repeat, args.set, out),
-           "default_level": f"L{DEFAULT_LEVEL}"}
+    trees = {"new": ROOT}
     if args.old:
-        doc["old"] = {"code": args.old, "levels": run_levels(
-            "old", old_tree(args.old, out), levels, args.repeat, args.set, out)}
+        trees["old"] = old_tree(args.old, out)
+    run_levels(trees, levels, args.repeat, args.set, out,
+               done=lambda rows: write(rows, args, out))
+
+
+def write(rows: dict[str, list[dict]], args, out: Path) -> None:
+    """The table, JSON and plot of the levels run so far (the finest is the reference)."""
+    doc = {"levels": [dict(r) for r in rows["new"]], "default_level": f"L{DEFAULT_LEVEL}"}
+    if "old" in rows:
+        doc["old"] = {"code": args.old, "levels": [dict(r) for r in rows["old"]]}
     ref = dict(doc["levels"][-1])
     doc["reference"] = {"level": ref["label"], **{q: ref.get(q) for q in QUANTITIES},
                         "richardson": {q: richardson(doc["levels"], q) for q in QUANTITIES}}
@@ -216,15 +237,16 @@ def main() -> None:
     if "old" in doc:
         errors(doc["old"]["levels"], ref)
         doc["speedup_at_equal_error"] = speedup(doc["levels"], doc["old"]["levels"])
-        same = [o["cpu_time_s"] / n["cpu_time_s"] for n, o in
-                zip(doc["levels"], doc["old"]["levels"])]
-        doc["cpu_ratio_old_new_per_level"] = same
-    rows = [dict(r, code="this code") for r in doc["levels"]]
-    rows += [dict(r, code=f"old ({args.old})") for r in doc.get("old", {}).get("levels", [])]
+        doc["cpu_ratio_old_new_per_level"] = [
+            o["cpu_time_s"] / n["cpu_time_s"]
+            for n, o in zip(doc["levels"], doc["old"]["levels"])]
+    table_rows = [dict(r, code="this code") for r in doc["levels"]]
+    table_rows += [dict(r, code=f"old ({args.old})")
+                   for r in doc.get("old", {}).get("levels", [])]
     lines = [f"Reference: level {ref['label']} (Richardson: "
              + ", ".join(f"{q} {bench.fmt(v, '.6g')}"
                          for q, v in doc["reference"]["richardson"].items()) + ")", ""]
-    lines += bench.table(COLUMNS, rows)
+    lines += bench.table(COLUMNS, table_rows)
     if "old" in doc:
         lines += ["", "CPU old/new per level: "
                   + ", ".join(f"{x:.2f}" for x in doc["cpu_ratio_old_new_per_level"])
@@ -233,7 +255,6 @@ def main() -> None:
     bench.write_json(out / "adhesion_work_precision.json", doc)
     bench.write_json(args.json, doc)
     plot(doc, out / "adhesion_work_precision.png")
-
 
 if __name__ == "__main__":
     main()

@@ -197,8 +197,9 @@ def newton(residual: fem.Form, jacobian: fem.Form, u: fem.Function, bcs: list,
 
 
 class BlockNewton:
-    """Newton's method for a block system F_i(u_0, ..., u_m) = 0 (no Dirichlet conditions),
-    with its matrix and LU factorisation kept from one solve to the next.
+    """Newton's method for a block system F_i(u_0, ..., u_m) = 0, its matrix and LU kept.
+
+    No Dirichlet conditions; the matrix and factorisation are kept from one solve to the next.
 
     The blocks are assembled into one monolithic PETSc matrix (MUMPS copes with the zero
     diagonal blocks of the multipliers), created once: its pattern is the forms' plus that
@@ -218,7 +219,7 @@ class BlockNewton:
 
     def __init__(self, residuals: list, jacobians: list[list], functions: list[fem.Function],
                  ksp: PETSc.KSP, reuse_factor: bool = False, reuse_its: int = 12,
-                 linear_rtol: float = 1e-9):
+                 linear_rtol: float = 1e-9, eta_max: float = 1e-3):
         from dolfinx.cpp.la.petsc import get_local_vectors
 
         self._local = get_local_vectors
@@ -232,15 +233,14 @@ class BlockNewton:
         self.b = fem_petsc.create_vector_block(residuals)
         self.dx = fem_petsc.create_vector_block(residuals)
         self.reuse_factor = reuse_factor
+        self.linear_rtol, self.eta_max = linear_rtol, eta_max
         self.reuse_its = reuse_its
-        self.gmres: PETSc.KSP | None = None
-        if reuse_factor:
-            g = self.gmres = PETSc.KSP().create(self.comm)
-            g.setType("gmres")
-            g.setPC(ksp.getPC())
-            g.setPCSide(PETSc.PC.Side.RIGHT)
-            g.setTolerances(rtol=linear_rtol, atol=0.0, max_it=reuse_its)
-            g.setGMRESRestart(reuse_its)
+        g = self.gmres = PETSc.KSP().create(self.comm)  # used while reuse_factor is set
+        g.setType("gmres")
+        g.setPC(ksp.getPC())
+        g.setPCSide(PETSc.PC.Side.RIGHT)
+        g.setTolerances(rtol=linear_rtol, atol=0.0, max_it=reuse_its)
+        g.setGMRESRestart(reuse_its)
         self.fresh = True  # the next linear solve factorises
         self.factorisations = 0
         self.krylov_solves = 0
@@ -262,14 +262,15 @@ class BlockNewton:
             # state counter that happens to match cannot make PETSc keep it
             self.ksp.reset()
             self.ksp.setOperators(self.A)
-            if self.gmres is not None:
-                self.gmres.setOperators(self.A)
+            self.gmres.setOperators(self.A)
         return self.A
 
     def _linear(self, b: PETSc.Vec, dx: PETSc.Vec, context: str) -> int:
         pc = self.ksp.getPC()
-        if not self.fresh and self.gmres is not None:
+        eta = self._forcing(b.norm())
+        if not self.fresh and self.reuse_factor:
             pc.setReusePreconditioner(True)
+            self.gmres.setTolerances(rtol=eta)
             self.gmres.solve(b, dx)
             its = self.gmres.getIterationNumber()
             if self.gmres.getConvergedReason() > 0:
@@ -284,11 +285,25 @@ class BlockNewton:
         self.fresh = False
         return its
 
+    def _forcing(self, norm: float) -> float:
+        """GMRES's relative tolerance at a Newton iterate with ‖F‖ = ``norm``.
+
+        Eisenstat & Walker's choice 2, η = 0.9 (‖F_k‖/‖F_k−1‖)², at most ``eta_max``, but no
+        tighter than needed to land a tenth below the Newton tolerance, nor than
+        ``linear_rtol``.
+        """
+        prev, self._norm = self._norm, norm
+        if prev is None:  # the first iterate: the Newton tolerance max(atol, rtol ‖F_0‖)
+            self._target = max(self._target, self._rtol * norm)
+        eta = self.eta_max if prev is None else min(self.eta_max, 0.9 * (norm / prev) ** 2)
+        return max(eta, 0.1 * self._target / max(norm, 1e-300), self.linear_rtol)
+
     def solve(self, rtol: float = 1e-10, atol: float = 1e-12, max_it: int = 25,
               context: str = "", max_step: float | None = None, stol: float = 1e-13,
               extra=None, stall_atol: float | None = None) -> NewtonResult:
         """Newton from the functions' current values; convergence as in :func:`_newton_loop`."""
         A, b, functions = self._matrix(extra), self.b, self.functions
+        self._norm, self._target, self._rtol = None, atol, rtol
         residuals, jacobians = self.residuals, self.jacobians
 
         def assemble_residual():
@@ -337,8 +352,10 @@ def newton_block(residuals: list, jacobians: list[list], functions: list[fem.Fun
                  context: str = "", max_step: float | None = None,
                  stol: float = 1e-13, extra=None,
                  stall_atol: float | None = None) -> NewtonResult:
-    """One Newton solve of a block system (:class:`BlockNewton`, a direct solve per
-    iteration), its matrix and vectors freed afterwards."""
+    """One Newton solve of a block system (:class:`BlockNewton`), its objects freed after.
+
+    A direct solve at every iteration (no factor reuse).
+    """
     newton = BlockNewton(residuals, jacobians, functions, ksp)
     try:
         return newton.solve(rtol, atol, max_it, context, max_step, stol, extra, stall_atol)

@@ -120,6 +120,35 @@ def _simulation(comm, steps, **time_table):
     return sim, rows
 
 
+def test_old_factor_reuse_reaches_the_direct_newton_solution():
+    """One step solved twice from the same state: with an old LU factor preconditioning GMRES
+    (the default) and with a fresh factorisation at every Newton iteration. Both converge to
+    the same Newton tolerance, so the shapes agree to a millionth of the step's motion; the
+    first needs fewer factorisations than Newton iterations."""
+    sim, _ = _simulation(MPI.COMM_SELF, 3)
+    newton, state = sim.shell.newton, sim._state
+    snap = state.snapshot()
+    sim._N_old, sim._x_old = sim.bonds.N.x.array.copy(), sim._shape()
+    out = {}
+    for reuse in (True, False):
+        state.restore(snap)
+        newton.reuse_factor = reuse
+        f0, k0 = newton.factorisations, newton.krylov_solves
+        res, _, x, move = sim._try_step(0.004, False)
+        out[reuse] = (x, res.iterations, newton.factorisations - f0, newton.krylov_solves - k0,
+                      move)
+    newton.reuse_factor = True
+    (xr, itr, fr, kr, move), (xd, itd, fd, kd, _) = out[True], out[False]
+    assert kd == 0 and fd == itd  # without reuse: a factorisation per iteration
+    assert kr >= 1 and fr < itr  # with reuse: GMRES on an old factor at least once
+    assert move > 1e-5  # the step moves the membrane (units R_c) ...
+    # ... and both solves land on the same shape, to a millionth of that motion
+    assert np.abs(xr - xd).max() < 1e-6 * move
+    sim.coupling.destroy()
+    sim.shell.destroy()
+    sim.flow.flow.destroy()
+
+
 @pytest.mark.parallel
 def test_balance_laws_on_every_step():
     """Exterior traction + bonds balance to solver tolerance and the area is kept, at every

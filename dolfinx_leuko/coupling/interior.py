@@ -258,9 +258,11 @@ class ViscousCoupling:
         return self._pattern
 
     def start_jacobian(self, A: PETSc.Mat) -> bool:
-        """A ← K, zero elsewhere, if A holds K's pattern (:meth:`add_jacobian` has been
-        called on it): the forms' terms are then added to it. Copies a kept matrix,
-        refreshed when K changes (once a step). False (A untouched) if there is none."""
+        """A ← K, zero elsewhere, if A holds K's pattern; False (A untouched) if not.
+
+        A holds it once :meth:`add_jacobian` has been called on it; the forms' terms are then
+        added to A. Copies a kept matrix, refreshed when K changes (once a step).
+        """
         T = self._T
         if T is None:
             return False
@@ -274,8 +276,10 @@ class ViscousCoupling:
         return True
 
     def add_jacobian(self, A: PETSc.Mat) -> None:
-        """A += K, A taking the union of the patterns; K is kept in that pattern for
-        :meth:`start_jacobian`."""
+        """A += K, A taking the union of the patterns.
+
+        K is kept in that pattern for :meth:`start_jacobian`.
+        """
         A.axpy(1.0, self.K, structure=PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)
         if self._T is not None:
             self._T.destroy()

@@ -86,6 +86,41 @@ def harmonic_extension(x: np.ndarray, cells: np.ndarray, boundary: np.ndarray,
     return out
 
 
+def _solve_many(A: sp.csr_matrix, B: np.ndarray) -> np.ndarray:
+    """X = A⁻¹ B for a dense block of right-hand sides (MUMPS on this rank alone).
+
+    MUMPS solves the block at once (BLAS 3): for the few hundred columns of K_rb it is
+    several times faster than SuperLU column by column.
+    """
+    from petsc4py import PETSc
+
+    A = A.tocsr()
+    M = PETSc.Mat().createAIJ(A.shape, csr=(A.indptr.astype(PETSc.IntType),
+                                            A.indices.astype(PETSc.IntType), A.data),
+                              comm=MPI.COMM_SELF)
+    ksp = PETSc.KSP().create(MPI.COMM_SELF)
+    rhs = PETSc.Mat().createDense(B.shape, array=np.asfortranarray(B), comm=MPI.COMM_SELF)
+    X = PETSc.Mat().createDense(B.shape, comm=MPI.COMM_SELF)
+    try:
+        M.assemble()
+        ksp.setOperators(M)
+        ksp.setType("preonly")
+        pc = ksp.getPC()
+        pc.setType("lu")
+        pc.setFactorSolverType("mumps")
+        ksp.setUp()
+        F = pc.getFactorMatrix()
+        if pc.getFailedReason():
+            raise RuntimeError(f"interior operator: the LU factorisation failed "
+                               f"({pc.getFailedReason()})")
+        X.setUp()
+        F.matSolve(rhs, X)
+        return X.getDenseArray().copy()
+    finally:
+        for obj in (M, ksp, rhs, X):
+            obj.destroy()
+
+
 def _scipy(form) -> sp.csr_matrix:
     """A bilinear form on a COMM_SELF mesh as a SciPy CSR matrix (unrolled blocks)."""
     import dolfinx.fem.petsc as fem_petsc
@@ -256,10 +291,9 @@ class InteriorOperator:
         rest = np.setdiff1d(np.arange(nv + nq + 1), b)
         Kbb = K[b][:, b].toarray()
         Krb = K[rest][:, b]
-        lu = spla.splu(K[rest][:, rest].tocsc())
-        X = lu.solve(Krb.toarray())
+        X = _solve_many(K[rest][:, rest], Krb.toarray())
         D = Kbb - (K[b][:, rest] @ X)
-        self._lu, self._rest, self._b, self._X = lu, rest, b, X
+        self._rest, self._b, self._X = rest, b, X
         return Condensed(self.bsigma.copy(), 0.5 * (D + D.T))
 
     def _assemble(self):
