@@ -11,7 +11,7 @@ the shell element at the contact (``mesh.edge``), the interior mesh (``interior_
 exterior mesh level. Each run goes to t_p (``after_peeling = 0 s``) as its own process; its
 CPU time is the child process's (user + system, from ``getrusage``), ``--repeat`` times
 (the median is kept). The reference is the finest level; where the three finest levels give
-an order p of convergence, a Richardson estimate t_ref = t_h + (t_h - t_2h)/(r^p - 1),
+an order p of convergence (0.5 ≤ p ≤ 4), a Richardson estimate t_ref = t_h + (t_h - t_2h)/(r^p - 1),
 r = √2, is given beside it. The errors of t_p, L_c(t_p) and H_c/W_c(t_p) are relative to
 the reference.
 
@@ -132,7 +132,8 @@ def run_levels(trees: dict[str, Path], levels: list[int], repeat: int, extra: li
 
 
 def richardson(rows: list[dict], key: str) -> float | None:
-    """The extrapolated value from the three finest levels, if they converge monotonically."""
+    """The extrapolated value from the three finest levels, if they converge monotonically
+    with an observed order between 0.5 and 4."""
     vals = [r.get(key) for r in rows[-3:]]
     if len(vals) < 3 or any(v is None for v in vals):
         return None
@@ -140,6 +141,8 @@ def richardson(rows: list[dict], key: str) -> float | None:
     if d1 == 0 or d2 == 0 or d1 * d2 < 0 or abs(d2) >= abs(d1):
         return None
     p = math.log(abs(d1 / d2)) / math.log(R)
+    if not 0.5 <= p <= 4.0:  # no clear asymptotic order: no estimate
+        return None
     return vals[2] + d2 / (R**p - 1.0)
 
 

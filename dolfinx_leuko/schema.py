@@ -179,7 +179,8 @@ SHARED: dict[str, Key] = {k.dotted: k for k in [
         "tolerance of the shell-flow fixed point at t0 (shape change, units of R_c)",
         low=0.0, high=1e-2, low_open=True),
     Key("solver", "relax", "number",
-        "under-relaxation of the fluid traction in the t0 fixed point (1: none)",
+        "first under-relaxation factor of the fluid traction in the t0 fixed point (then "
+        "Aitken's; 1: none)",
         low=0.0, high=1.0, low_open=True),
     Key("solver", "rate_law", "choice",
         "bond kinetics: 'dembo' (eqs 8-9) or 'bell' (ref 3)",

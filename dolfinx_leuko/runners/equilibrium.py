@@ -6,12 +6,14 @@ equilibrium under the exterior flow.
 Shell ↔ exterior flow are iterated to a fixed point on the shape: the flow around the current
 shape gives the fluid traction (:mod:`dolfinx_leuko.coupling.exterior`), the shell with the bonds
 finds its equilibrium under it, and so on until the shape moves by less than ``tol``. The
-traction is ramped in over the first iterations and under-relaxed.
+traction is ramped in over the first iterations and under-relaxed (Aitken's factor, from
+``relax`` at the first iteration).
 
 Scene tables: ``[shape] contact_length`` (default ``parameters.initial_contact_length``);
 ``[mesh] level`` (exterior flow), ``edge`` (shell elements at the contact edges, default
 20 nm), ``h_cut`` (default 0.1 µm: above the bond length, so the bonded contact is not
-wetted); ``[solver] tol`` (shape change, units of R_c, default 1e-8), ``relax`` (0.7).
+wetted); ``[solver] tol`` (shape change, units of R_c, default 1e-8), ``relax`` (0.7, the
+first relaxation factor).
 """
 
 from __future__ import annotations
@@ -91,6 +93,31 @@ def _result(shell, setup, flow, res, history, fluid, stress_ratio, applied: bool
             "stress_ratio": stress_ratio}
 
 
+class AitkenRelaxation:
+    """Aitken's dynamic relaxation factor of a fixed-point iteration y ← y + ω (G(y) − y).
+
+    With r_k = G(y_k) − y_k, ω_k = −ω_k−1 (r_k−1 · (r_k − r_k−1)) / |r_k − r_k−1|²
+    (Irons & Tuck 1969; Küttler & Wall 2008), kept in [0.05, 1]; the first is ``first``.
+    The dot products run over the owned dofs of the fields (collective).
+    """
+
+    def __init__(self, comm, fields, first: float):
+        self.comm, self.omega, self.r = comm, first, None
+        self.owned = [f.function_space.dofmap.index_map.size_local
+                      * f.function_space.dofmap.index_map_bs for f in fields]
+
+    def factor(self, new: list[np.ndarray], old: list[np.ndarray]) -> float:
+        """ω for the step from ``old`` (y_k) to the unrelaxed ``new`` (G(y_k))."""
+        r = np.concatenate([(a - b)[:n] for a, b, n in zip(new, old, self.owned)])
+        if self.r is not None:
+            d = r - self.r
+            num, den = self.comm.allreduce(np.array([self.r @ d, d @ d]))
+            if den > 0.0:
+                self.omega = float(np.clip(-self.omega * num / den, 0.05, 1.0))
+        self.r = r
+        return self.omega
+
+
 def _fixed_point(shell, flow, hc: float, stress_ratio: float, tol: float, relax: float,
                  max_iterations: int, log) -> tuple:
     """The shell under the flow around its shape, iterated until the shape stops moving.
@@ -122,6 +149,7 @@ def _fixed_point(shell, flow, hc: float, stress_ratio: float, tol: float, relax:
                                                  max_it=30), context="equilibrium: drag ramp")
     # 2. fixed point on the shape: flow around the current shape, shell under it
     old = [shell.fields[n].x.array.copy() for n in names]
+    aitken = AitkenRelaxation(shell.comm, [shell.fields[n] for n in names], relax)
     for k in range(max_iterations):
         x = shell.shape_everywhere()[:, 1:]
         dx = float(np.abs(x - x_prev).max())
@@ -133,15 +161,14 @@ def _fixed_point(shell, flow, hc: float, stress_ratio: float, tol: float, relax:
         if k > 0 and dx < tol:
             return res, fluid_total, history
         res, nodes = flow_on(k + 2)
-        if dx < 100 * tol:
-            # near the fixed point: no relaxation, and the correction matched to the
-            # final shape, so that the resultant handed over is the flow's to round-off
-            fluid_total = transfer(1.0)
-        else:
-            fluid_total = transfer(1.0)
+        fluid_total = transfer(1.0)
+        # near the fixed point: no relaxation, and the correction matched to the final
+        # shape, so that the resultant handed over is the flow's to round-off
+        if dx >= 100 * tol:
+            omega = aitken.factor([shell.fields[n].x.array for n in names], old)
             for n, b in zip(names, old):
                 f = shell.fields[n].x.array
-                f[:] = relax * f + (1 - relax) * b
+                f[:] = omega * f + (1 - omega) * b
         old = [shell.fields[n].x.array.copy() for n in names]
         shell.solve(context=f"equilibrium iteration {k + 1}", max_it=30)
     raise SolverError(f"shell-flow iteration did not converge in {max_iterations} "
