@@ -209,7 +209,8 @@ class BlockNewton:
 
     ``reuse_factor``: the Jacobian is assembled at every iteration as before, but the LU
     factorisation of an earlier Jacobian (of this solve or of an earlier one) preconditions
-    GMRES on it (right-preconditioned: the true residual is tested, to ``linear_rtol``). A
+    GMRES on it (right-preconditioned: the true residual is tested, to the tolerance of
+    :meth:`_forcing`, no tighter than ``linear_rtol``). A
     GMRES solve that has not converged in ``reuse_its`` iterations is replaced by a direct
     solve with a fresh factorisation, and one that needed more than half of them asks for a
     fresh one at the next iteration. A fresh factorisation is applied directly, as without

@@ -85,3 +85,29 @@ def test_one_peeling_zone_rule_for_equilibrium_and_adhesion(tmp_path):
                        out, comm)
     assert run["contact_length_t0_um"] == pytest.approx(eq["contact_length_um"], rel=1e-6)
     assert run["peeling_zone_ratio_t0"] == pytest.approx(eq["tension_zone_ratio"], rel=0.01)
+
+
+
+def test_aitken_relaxation_solves_a_linear_fixed_point():
+    """On a linear map G(y) = m y + c, Aitken's factor after one step is the exact secant
+    1/(1 − m), so the next step lands on the fixed point; a fixed relaxation of 0.7 would
+    still be off by a factor |1 − 0.7 (1 − m)| = 0.33 per step (m = −0.9: an overshooting map)."""
+    import numpy as np
+    from dolfinx import fem, mesh
+
+    from dolfinx_leuko.runners.equilibrium import AitkenRelaxation
+
+    msh = mesh.create_unit_interval(MPI.COMM_WORLD, 8)
+    f = fem.Function(fem.functionspace(msh, ("Lagrange", 1)))
+    m, c = -0.9, 1.0
+    exact = c / (1.0 - m)
+    y = np.zeros_like(f.x.array)
+    aitken = AitkenRelaxation(msh.comm, [f], 0.7)
+    omegas = []
+    for _ in range(2):
+        g = m * y + c
+        omegas.append(aitken.factor([g], [y]))
+        y = y + omegas[-1] * (g - y)
+    assert omegas[0] == 0.7
+    assert omegas[1] == pytest.approx(1.0 / (1.0 - m), rel=1e-12)
+    assert np.abs(y - exact).max() < 1e-12

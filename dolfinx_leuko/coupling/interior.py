@@ -213,7 +213,7 @@ class ViscousCoupling:
         indptr = np.concatenate([[0], np.cumsum(counts)]).astype(PETSc.IntType)
         indices = np.tile(cols[order], len(mine)).astype(PETSc.IntType)
         data = np.ascontiguousarray(Kc[mine][:, order]).ravel()
-        self._pattern = (len(cols), hash(cols.tobytes()))
+        self._pattern = cols.tobytes()  # compared exactly
         self._rows = cols[mine].astype(PETSc.IntType)
         self._columns = cols[order].astype(PETSc.IntType)
         self._block = data.reshape(len(mine), len(cols))
@@ -253,7 +253,7 @@ class ViscousCoupling:
         b.axpy(1.0, self._y)
 
     @property
-    def pattern(self) -> tuple:
+    def pattern(self) -> bytes:
         """What fixes the pattern of K: its coupled dofs (a new pattern only at a remesh)."""
         return self._pattern
 

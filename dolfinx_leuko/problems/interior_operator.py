@@ -94,21 +94,20 @@ def _solve_many(A: sp.csr_matrix, B: np.ndarray) -> np.ndarray:
     """
     from petsc4py import PETSc
 
+    from dolfinx_leuko.solvers import direct_solver
+
     A = A.tocsr()
     M = PETSc.Mat().createAIJ(A.shape, csr=(A.indptr.astype(PETSc.IntType),
                                             A.indices.astype(PETSc.IntType), A.data),
                               comm=MPI.COMM_SELF)
-    ksp = PETSc.KSP().create(MPI.COMM_SELF)
+    ksp = direct_solver(MPI.COMM_SELF, "interior_")
     rhs = PETSc.Mat().createDense(B.shape, array=np.asfortranarray(B), comm=MPI.COMM_SELF)
     X = PETSc.Mat().createDense(B.shape, comm=MPI.COMM_SELF)
     try:
         M.assemble()
         ksp.setOperators(M)
-        ksp.setType("preonly")
-        pc = ksp.getPC()
-        pc.setType("lu")
-        pc.setFactorSolverType("mumps")
         ksp.setUp()
+        pc = ksp.getPC()
         F = pc.getFactorMatrix()
         if pc.getFailedReason():
             raise RuntimeError(f"interior operator: the LU factorisation failed "
