@@ -37,9 +37,10 @@ import _common as bench  # noqa: E402
 class Frozen:
     """The interior force of a given displacement, as a fixed load (no Jacobian)."""
 
-    def __init__(self, K, z):
+    def __init__(self, K, z, scale):
         self.y = K.createVecLeft()
         K.mult(z, self.y)
+        self.y.scale(scale)
 
     def add_residual(self, b):
         b.axpy(1.0, self.y)
@@ -81,7 +82,7 @@ def one_step(sim, dt, method, tol=1e-10, max_it=40):
                 full = u_n.copy()
                 full[cols] = x
                 arr[: len(u_n)] = full - u_n
-                shell.coupling = Frozen(c.K, z)
+                shell.coupling = Frozen(c.K, z, c.scale)
                 shell.solve(atol=A.NEWTON_ATOL, max_it=25)
                 xt = shell.w[0].x.array[cols].copy()
                 r = xt - x

@@ -79,6 +79,7 @@ class ViscousCoupling:
         self.coupled_dofs = np.zeros(0, dtype=np.int64)
         self._y: PETSc.Vec | None = None  # K z, reused (the layout of K never changes)
         self.dt = None
+        self.scale = 1.0  # the coupled term is scale·K, scale = 1/Δt
         self._pattern = None
         self._T: PETSc.Mat | None = None  # K in the Jacobian's pattern (start_jacobian)
         self._version = self._T_version = 0
@@ -122,10 +123,14 @@ class ViscousCoupling:
                         "boundary_nodes": len(self._cond.sigma), "coupled_dofs": len(self._cols),
                         "remeshes": op.remeshes}
         reuse = self.comm.bcast(payload is not None, root=0)
-        if reuse:
+        if reuse and self.K is not None:
+            self.scale = 1.0 / dt  # K and its kept copy T are unchanged: only 1/Δt is new
+            return self.comm.bcast(info, root=0)
+        if reuse:  # after a restore: K rebuilt from the kept block
             cols, Kc = self.comm.bcast(payload, root=0)
             self.coupled_dofs = cols  # the shell dofs P touches (global indices)
-            self._build_matrix(cols, Kc / dt)
+            self._build_matrix(cols, Kc)
+            self.scale = 1.0 / dt
             return self.comm.bcast(info, root=0)
         if self.comm.rank == 0:
             if op.msh is None or op.move(x_of) < op.min_quality:
@@ -143,7 +148,8 @@ class ViscousCoupling:
                     "coupled_dofs": 2 * m, "remeshes": op.remeshes}
         cols, Kc = self.comm.bcast(payload, root=0)
         self.coupled_dofs = cols  # the shell dofs P touches (global indices)
-        self._build_matrix(cols, Kc / dt)
+        self._build_matrix(cols, Kc)
+        self.scale = 1.0 / dt
         return self.comm.bcast(info, root=0)
 
     @property
@@ -197,7 +203,10 @@ class ViscousCoupling:
         op.build(sv, self.positions(u)(sv))
 
     def _build_matrix(self, cols: np.ndarray, Kc: np.ndarray) -> None:
-        """Each rank's rows of the dense coupled block as a PETSc AIJ matrix."""
+        """Each rank's rows of the dense block PᵀDP as a PETSc AIJ matrix ``K``.
+
+        The coupled term is ``scale`` K, scale = 1/Δt: a new Δt changes no matrix.
+        """
         import dolfinx.fem.petsc as fem_petsc
 
         if self._z is None:
@@ -217,7 +226,7 @@ class ViscousCoupling:
         self._rows = cols[mine].astype(PETSc.IntType)
         self._columns = cols[order].astype(PETSc.IntType)
         self._block = data.reshape(len(mine), len(cols))
-        self._version += 1  # K's values changed (Δt, or D rebuilt)
+        self._version += 1  # K's values changed (D rebuilt)
         if self.K is not None:
             self.K.destroy()
         self.K = PETSc.Mat().createAIJ(((n_local, n_global), (n_local, n_global)),
@@ -233,6 +242,9 @@ class ViscousCoupling:
 
     def restore(self, st: dict) -> None:
         """Put back :meth:`state` (the interior mesh is restored by its own state)."""
+        if self.K is not None:  # the next step builds K from the restored block
+            self.K.destroy()
+            self.K = None
         if self.comm.rank == 0 and "coupling_x_D" in st:
             self._x_D, self._Kc = st["coupling_x_D"], st["coupling_Kc"]
             self.operator_builds = int(st["coupling_builds"])
@@ -241,7 +253,7 @@ class ViscousCoupling:
 
     # -- the hooks of newton_block ----------------------------------------------------------
     def add_residual(self, b: PETSc.Vec) -> None:
-        """B += K (u − uⁿ)."""
+        """B += K (u − uⁿ)/Δt."""
         z = self._z
         arr = z.getArray()
         arr[:] = 0.0
@@ -250,7 +262,7 @@ class ViscousCoupling:
         if self._y is None:
             self._y = self.K.createVecLeft()
         self.K.mult(z, self._y)
-        b.axpy(1.0, self._y)
+        b.axpy(self.scale, self._y)
 
     @property
     def pattern(self) -> bytes:
@@ -258,10 +270,10 @@ class ViscousCoupling:
         return self._pattern
 
     def start_jacobian(self, A: PETSc.Mat) -> bool:
-        """A ← K, zero elsewhere, if A holds K's pattern; False (A untouched) if not.
+        """A ← K/Δt, zero elsewhere, if A holds K's pattern; False (A untouched) if not.
 
         A holds it once :meth:`add_jacobian` has been called on it; the forms' terms are then
-        added to A. Copies a kept matrix, refreshed when K changes (once a step).
+        added to A. Copies a kept matrix, refreshed when D is rebuilt, and scales it.
         """
         T = self._T
         if T is None:
@@ -273,14 +285,15 @@ class ViscousCoupling:
             T.assemble()
             self._T_version = self._version
         T.copy(A, structure=PETSc.Mat.Structure.SAME_NONZERO_PATTERN)
+        A.scale(self.scale)
         return True
 
     def add_jacobian(self, A: PETSc.Mat) -> None:
-        """A += K, A taking the union of the patterns.
+        """A += K/Δt, A taking the union of the patterns.
 
         K is kept in that pattern for :meth:`start_jacobian`.
         """
-        A.axpy(1.0, self.K, structure=PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)
+        A.axpy(self.scale, self.K, structure=PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)
         if self._T is not None:
             self._T.destroy()
         self._T = A.duplicate(copy=False)

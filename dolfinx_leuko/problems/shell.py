@@ -172,6 +172,7 @@ class Shell:
         wmap = {a: b for a, b in zip(tf.unknowns, self.w)}
         wmap.update({tf.fields[k]: v for k, v in self.fields.items()})
         self._maps = (wmap, cmap)
+        self._compiled: dict = {}  # forms bound once on this shell (:meth:`compiled`)
         self.F = [t.create([V], msh, wmap, cmap) for t, V in zip(tf.F, spaces)]
         self.J = [[None if t is None else t.create([Vi, Vj], msh, wmap, cmap)
                    for t, Vj in zip(row, spaces)] for row, Vi in zip(tf.J, spaces)]
@@ -196,7 +197,6 @@ class Shell:
         self.newton = BlockNewton(self.F, self.J, self.w, self.ksp, reuse_factor=True)
         self.last: NewtonResult | None = None
         self.coupling = None  # a condensed operator added to the u equations (interior flow)
-        self._compiled: dict = {}  # forms of other modules on this shell (:meth:`compiled`)
 
     # -- parameters ------------------------------------------------------------------------
     def set_material(self, m: ShellMaterial) -> None:
@@ -246,8 +246,11 @@ class Shell:
 
     # -- diagnostics -----------------------------------------------------------------------
     def _scalar(self, template) -> float:
-        wmap, cmap = self._maps
-        form = template.create([], self.ring.mesh, wmap, cmap)
+        key = ("scalar", id(template))
+        if key not in self._compiled:  # bound once: it reads the shell's functions in place
+            wmap, cmap = self._maps
+            self._compiled[key] = (template, template.create([], self.ring.mesh, wmap, cmap))
+        form = self._compiled[key][1]
         return self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
 
     def area(self) -> float:

@@ -154,6 +154,8 @@ class Adhesion:
         self.detached = None
         self.interrupted: str | None = None  # the signal that stopped the run
         self.N_edge_prev = None
+        self.predictor = True  # Newton starts from the linear extrapolation (:meth:`_predict`)
+        self._previous = None  # (wⁿ⁻¹, Δtⁿ⁻¹) of the last accepted step
         self.zone0 = -0.5 * self.setup.zone_length  # the trailing end at t0 (σ)
         self.timing = {"equilibrium": self.t0_seconds, "interior": 0.0, "shell": 0.0,
                        "exterior": 0.0, "bonds": 0.0, "diagnostics": 0.0, "output": 0.0}
@@ -199,6 +201,7 @@ class Adhesion:
         self.exterior_solves = int(st["exterior_solves"])
         self.t_p = None if st["t_p"] is None else float(st["t_p"])
         self.N_edge_prev = st["N_edge_prev"]
+        self._previous = None  # the first step after a resume starts from wⁿ
         fr = self.flow_result
         fr.fx, fr.fy, fr.tz = float(st["flow_fx"]), float(st["flow_fy"]), float(st["flow_tz"])
         if self.comm.rank == 0 and "interior_x" in st:
@@ -260,10 +263,12 @@ class Adhesion:
         # break within one step of min_step: the exact kinetics step takes that in one go
         dt = max(dt, min(cfg.min_step, stepper.dt))
         self._N_old, self._x_old = bonds.N.x.array.copy(), self._shape()
+        w_n = [f.x.array.copy() for f in self.shell.w]
         res, info, x_new, move = stepper.attempt(
             self._state, lambda dt: self._try_step(dt, ramp), dt,
             where=f"from t = {self.t:.6g} s (step {self.step + 1})")
         dt = stepper.dt
+        self._previous = None if ramp else (w_n, dt)  # for the next step's predictor
         self.t += dt
         self.step += 1
         # the next step: grow, but keep the membrane's motion per step near shape_tol
@@ -290,6 +295,8 @@ class Adhesion:
         self.bonds.form_under_membrane(self._N_old)
         c2 = time.perf_counter()
         try:
+            if not ramp:
+                self._predict(dt)
             res = self._solve_step(f"adhesion step {self.step + 1}, t = "
                                    f"{self.t + dt:.6g} s, dt = {dt:.3g} s", ramp)
             x_new = self._shape()
@@ -305,6 +312,19 @@ class Adhesion:
         self.timing["interior"] += c1 - c0
         self.timing["bonds"] += c2 - c1
         return res, info, x_new, move
+
+    def _predict(self, dt: float) -> None:
+        """Newton's first iterate: the unknowns extrapolated linearly from the last two steps.
+
+        w⁰ = wⁿ + (Δt/Δtⁿ⁻¹)(wⁿ − wⁿ⁻¹); the converged step does not depend on it (to the
+        Newton tolerance), its iterations do (about one fewer a step).
+        """
+        if self._previous is None or not self.predictor:
+            return
+        w_prev, dt_prev = self._previous
+        r = dt / dt_prev
+        for f, a in zip(self.shell.w, w_prev):
+            f.x.array[:] += r * (f.x.array - a)
 
     def fluid_resultant(self) -> FluidResultant:
         """F_s (dyn), T_z about O (dyn·cm) of the flow acting now, and x_O (units R_c)."""
