@@ -312,6 +312,10 @@ _KINDS = [
              Key("time", "max_log_change", "number",
                  "largest change of ln N_b per step where bonds decay",
                  default=0.1, low=0.0, high=1.0, low_open=True),
+             Key("time", "kinetics", "choice",
+                 "the stretch a step's bond kinetics see: 'explicit' (at the start of the "
+                 "step, first order) or 'midpoint' (predicted at its middle, second order)",
+                 choices=("explicit", "midpoint"), default="explicit"),
              Key("time", "shape_tol", "quantity", "membrane motion per step",
                  unit="cm", default="20 nm", low=1e-8, high=_of_radius(0.1)),
              Key("time", "flow_tol", "quantity",

@@ -149,6 +149,51 @@ def test_old_factor_reuse_reaches_the_direct_newton_solution():
     sim.flow.flow.destroy()
 
 
+def test_midpoint_kinetics_are_second_order():
+    """The same 0.032 s after a few steps, at fixed Δt = 8, 4, 2 ms, with the kinetics at the
+    stretch of the step's start (explicit) and at its predicted middle (midpoint). The change
+    of N_b with Δt halves as Δt halves for the first (first order) and falls by 4 for the
+    second (second order), and is smaller at every Δt; the membrane's shape converges too."""
+    from dolfinx_leuko.runners import adhesion as A
+
+    sc = Scene(kind="adhesion", name="t", parameters={"wall_shear_stress": 6.0},
+               shape={"contact_length": "1.5 um"},
+               mesh={"edge": "40 nm", "margin": "0.3 um", "interior_tol": "0.4 um"},
+               time={"first_step": "0.01 s", "shape_tol": "0.2 um"}, solver={"tol": 1e-6})
+    sim = A.Adhesion(MPI.COMM_SELF, sc.physical(), sc.resolved())
+    for _ in range(3):
+        sim.advance()
+    snap = sim._state.snapshot()
+    N, x = {}, {}
+    for kinetics in ("explicit", "midpoint"):
+        sim.kinetics = kinetics
+        for n in (4, 8, 16):
+            sim._state.restore(snap)
+            sim._previous = None
+            dt = 0.032 / n
+            for _ in range(n):  # the steps of Adhesion.advance, at a fixed Δt
+                w_n = [f.x.array.copy() for f in sim.shell.w]
+                sim._N_old, sim._x_old = sim.bonds.N.x.array.copy(), sim._shape()
+                sim._try_step(dt, False)
+                sim._previous = (w_n, dt)
+            N[kinetics, n] = sim.bonds.N.x.array / (sim.bonds.data.initial * sim.R**2)
+            x[kinetics, n] = sim._shape()
+    sim.coupling.destroy()
+    sim.shell.destroy()
+    sim.flow.flow.destroy()
+
+    def changes(f, k):
+        return [float(np.abs(f[k, a] - f[k, b]).max()) for a, b in ((4, 8), (8, 16))]
+
+    ex, mid = changes(N, "explicit"), changes(N, "midpoint")
+    assert 1.7 < ex[0] / ex[1] < 2.4  # first order
+    assert 3.2 < mid[0] / mid[1] < 5.0  # second order
+    assert mid[0] < 0.5 * ex[0] and mid[1] < 0.25 * ex[1]
+    for k in ("explicit", "midpoint"):
+        dx = changes(x, k)
+        assert dx[1] < 0.8 * dx[0] and dx[0] < 1e-4  # units R_c: 0.4 nm
+
+
 @pytest.mark.parallel
 def test_balance_laws_on_every_step():
     """Exterior traction + bonds balance to solver tolerance and the area is kept, at every

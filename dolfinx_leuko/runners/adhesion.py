@@ -34,7 +34,8 @@ Scene tables (all lengths and times may be strings with units):
   none: t0 under τ_w), ``after_peeling`` (1 s), ``first_step``
   (1e-3 s), ``min_step`` (the smallest step the bond kinetics may ask for, 1e-6 s; Newton
   failures cut below it), ``max_step`` (0.2 s), ``max_change`` (of N_b0 per step, 0.02),
-  ``max_log_change`` (of ln N_b per step where bonds decay, 0.1), ``shape_tol`` (membrane
+  ``max_log_change`` (of ln N_b per step where bonds decay, 0.1), ``kinetics`` (the
+  stretch the step's kinetics see: ``explicit``, at its start, or ``midpoint``), ``shape_tol`` (membrane
   motion per step, 20 nm), ``flow_tol`` (20 nm), ``fields_every`` (1 s), ``max_steps``;
 - ``[output] checkpoint_every`` (steps, 10);
 - ``[solver] tol``, ``relax`` (the t0 fixed point), ``rate_law`` (``dembo`` or ``bell``);
@@ -154,7 +155,7 @@ class Adhesion:
         self.detached = None
         self.interrupted: str | None = None  # the signal that stopped the run
         self.N_edge_prev = None
-        self.predictor = True  # Newton starts from the linear extrapolation (:meth:`_predict`)
+        self.kinetics = cfg.kinetics  # the stretch the kinetics see (:meth:`_advance_bonds`)
         self._previous = None  # (wⁿ⁻¹, Δtⁿ⁻¹) of the last accepted step
         self.zone0 = -0.5 * self.setup.zone_length  # the trailing end at t0 (σ)
         self.timing = {"equilibrium": self.t0_seconds, "interior": 0.0, "shell": 0.0,
@@ -291,8 +292,7 @@ class Adhesion:
         c0 = time.perf_counter()
         info = self.coupling.begin_step(dt / self.tstar)
         c1 = time.perf_counter()
-        self.bonds.advance(dt)
-        self.bonds.form_under_membrane(self._N_old)
+        self._advance_bonds(dt, midpoint=self.kinetics == "midpoint" and not ramp)
         c2 = time.perf_counter()
         try:
             if not ramp:
@@ -313,11 +313,36 @@ class Adhesion:
         self.timing["bonds"] += c2 - c1
         return res, info, x_new, move
 
-    def _predict(self, dt: float) -> None:
-        """Newton's first iterate: the unknowns extrapolated linearly from the last two steps.
+    def _advance_bonds(self, dt: float, midpoint: bool) -> None:
+        """N_b over the step (exact Riccati step at a fixed stretch), new bonds anchored.
 
-        w⁰ = wⁿ + (Δt/Δtⁿ⁻¹)(wⁿ − wⁿ⁻¹); the converged step does not depend on it (to the
-        Newton tolerance), its iterations do (about one fewer a step).
+        The stretch is the membrane's at tⁿ (``time.kinetics = "explicit"``: splitting error
+        O(Δt)), or at tⁿ⁺¹ᐟ² predicted by :meth:`_predict` (``"midpoint"``: the midpoint rule
+        in the stretch, O(Δt²)); the membrane is put back to tⁿ after.
+        """
+        w_n = [f.x.array.copy() for f in self.shell.w] if midpoint else None
+        if midpoint:
+            self._predict(0.5 * dt)
+        self.bonds.advance(dt)
+        self.bonds.form_under_membrane(self._N_old)
+        if midpoint:
+            for f, a in zip(self.shell.w, w_n):
+                f.x.array[:] = a
+
+    @property
+    def predictor(self) -> bool:
+        """Newton starts from the extrapolation (:meth:`_predict`): with the midpoint kinetics.
+
+        With the explicit kinetics it starts from wⁿ.
+        """
+        return self.kinetics == "midpoint"
+
+    def _predict(self, dt: float) -> None:
+        """The unknowns extrapolated linearly from the last two steps (``predictor`` set).
+
+        w = wⁿ + (Δt/Δtⁿ⁻¹)(wⁿ − wⁿ⁻¹): the midpoint kinetics' membrane (Δt/2), and Newton's
+        first iterate (Δt: about one iteration fewer a step). A step whose equations have
+        more than one solution within reach may land on another one than from wⁿ.
         """
         if self._previous is None or not self.predictor:
             return
