@@ -35,8 +35,8 @@ Scene tables (all lengths and times may be strings with units):
   (1e-3 s), ``min_step`` (the smallest step the bond kinetics may ask for, 1e-6 s; Newton
   failures cut below it), ``max_step`` (0.2 s), ``max_change`` (of N_b0 per step, 0.02),
   ``max_log_change`` (of ln N_b per step where bonds decay, 0.1), ``kinetics`` (the
-  stretch the step's kinetics see: ``explicit``, at its start, or ``midpoint``), ``shape_tol`` (membrane
-  motion per step, 20 nm), ``flow_tol`` (20 nm), ``fields_every`` (1 s), ``max_steps``;
+  stretch the step's kinetics see: ``explicit``, at its start, or ``midpoint``),
+  ``shape_tol`` (membrane motion per step, 20 nm), ``flow_tol`` (20 nm), ``fields_every`` (1 s), ``max_steps``;
 - ``[output] checkpoint_every`` (steps, 10);
 - ``[solver] tol``, ``relax`` (the t0 fixed point), ``rate_law`` (``dembo`` or ``bell``);
 - ``[model]``: the closures (:mod:`dolfinx_leuko.closure`): ``kinetic_load`` (``local``,
