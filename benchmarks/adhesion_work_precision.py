@@ -2,7 +2,7 @@
 
     ./leuko bench adhesion-work-precision [--levels 0 1 2 3] [--repeat 3]
                                           [--old REV_OR_TREE] [--json F] [--out DIR]
-                                          [--set key=value ...]
+                                          [--set key=value ...] [--new-set key=value ...]
 
 Level k refines everything together by f = 2^(-(k - 1)/2) (level 1 is the default scene):
 the shell element at the contact (``mesh.edge``), the interior mesh (``interior_size``,
@@ -17,7 +17,9 @@ the reference.
 
 ``--old``: the same levels with another version of the code, run in the same invocation
 (a git revision, checked out as a worktree under ``DIR/old-tree``, or a folder that holds
-one), so that the ratio of CPU times at equal error is measured side by side.
+one), so that the ratio of CPU times at equal error is measured side by side. ``--set`` items
+go to both codes' runs, ``--new-set`` items to this code's only (an option the old code does
+not have, e.g. ``time.kinetics=midpoint``).
 Writes ``DIR/adhesion_work_precision.{md,json,png}`` (after each level: the levels so far,
 the finest of them the reference); each run keeps its folder under
 ``DIR/runs/``.
@@ -109,17 +111,18 @@ def _median_row(runs: list[dict], k: int) -> dict:
     return row
 
 
-def run_levels(trees: dict[str, Path], levels: list[int], repeat: int, extra: list[str],
-               out: Path, done=None) -> dict[str, list[dict]]:
+def run_levels(trees: dict[str, Path], levels: list[int], repeat: int,
+               extra: dict[str, list[str]], out: Path, done=None) -> dict[str, list[dict]]:
     """Every level ``repeat`` times with each code, the codes taking turns run by run (so
     that both see the same load of the machine); the median CPU and wall times kept.
-    ``done(rows)`` is called after each level (the results so far are written)."""
+    ``extra[name]``: that code's ``--set`` items. ``done(rows)`` is called after each level
+    (the results so far are written)."""
     rows: dict[str, list[dict]] = {name: [] for name in trees}
     for k in levels:
         runs: dict[str, list[dict]] = {name: [] for name in trees}
         for i in range(repeat):
             for name, tree in trees.items():
-                runs[name].append(run_once(tree, level_sets(k) + extra,
+                runs[name].append(run_once(tree, level_sets(k) + extra[name],
                                            out / "runs" / f"{name}-L{k}-{i}"))
         for name in trees:
             row = _median_row(runs[name], k)
@@ -213,10 +216,15 @@ def main() -> None:
     ap.add_argument("--levels", type=int, nargs="+", default=[0, 1, 2, 3])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--old", metavar="REV_OR_TREE", help="also run this version of the code")
+    ap.add_argument("--new-set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a scene value for this code's runs only")
     args = bench.parse(ap)
     if os.environ.get("OMPI_COMM_WORLD_SIZE", "1") != "1":
         bench.error("adhesion-work-precision", "runs its scenes one at a time, in serial: "
                     "no --np")
+    for item in args.new_set:
+        if "=" not in item:
+            bench.error("adhesion-work-precision", f"--new-set {item!r}: expected dotted.key=value")
     levels = sorted(set(args.levels))
     if levels[0] < 0 or levels[-1] > 5 or len(levels) < 1:
         bench.error("adhesion-work-precision", f"--levels {levels}: each in 0..5")
@@ -224,7 +232,8 @@ def main() -> None:
     trees = {"new": ROOT}
     if args.old:
         trees["old"] = old_tree(args.old, out)
-    run_levels(trees, levels, args.repeat, args.set, out,
+    extra = {"new": list(args.set) + list(args.new_set), "old": list(args.set)}
+    run_levels(trees, levels, args.repeat, extra, out,
                done=lambda rows: write(rows, args, out))
 
 
@@ -233,6 +242,7 @@ def write(rows: dict[str, list[dict]], args, out: Path) -> None:
     doc = {"levels": [dict(r) for r in rows["new"]], "default_level": f"L{DEFAULT_LEVEL}"}
     if "old" in rows:
         doc["old"] = {"code": args.old, "levels": [dict(r) for r in rows["old"]]}
+    doc["new_set"] = list(args.new_set)
     ref = dict(doc["levels"][-1])
     doc["reference"] = {"level": ref["label"], **{q: ref.get(q) for q in QUANTITIES},
                         "richardson": {q: richardson(doc["levels"], q) for q in QUANTITIES}}
