@@ -202,7 +202,7 @@ class Adhesion:
         self.exterior_solves = int(st["exterior_solves"])
         self.t_p = None if st["t_p"] is None else float(st["t_p"])
         self.N_edge_prev = st["N_edge_prev"]
-        self._previous = None  # the first step after a resume starts from wⁿ
+        self._previous = None  # the first step after a resume: explicit kinetics
         fr = self.flow_result
         fr.fx, fr.fy, fr.tz = float(st["flow_fx"]), float(st["flow_fy"]), float(st["flow_tz"])
         if self.comm.rank == 0 and "interior_x" in st:
@@ -269,7 +269,7 @@ class Adhesion:
             self._state, lambda dt: self._try_step(dt, ramp), dt,
             where=f"from t = {self.t:.6g} s (step {self.step + 1})")
         dt = stepper.dt
-        self._previous = None if ramp else (w_n, dt)  # for the next step's predictor
+        self._previous = None if ramp else (w_n, dt)  # for the next step's midpoint kinetics
         self.t += dt
         self.step += 1
         # the next step: grow, but keep the membrane's motion per step near shape_tol
@@ -295,8 +295,6 @@ class Adhesion:
         self._advance_bonds(dt, midpoint=self.kinetics == "midpoint" and not ramp)
         c2 = time.perf_counter()
         try:
-            if not ramp:
-                self._predict(dt)
             res = self._solve_step(f"adhesion step {self.step + 1}, t = "
                                    f"{self.t + dt:.6g} s, dt = {dt:.3g} s", ramp)
             x_new = self._shape()
@@ -329,22 +327,15 @@ class Adhesion:
             for f, a in zip(self.shell.w, w_n):
                 f.x.array[:] = a
 
-    @property
-    def predictor(self) -> bool:
-        """Newton starts from the extrapolation (:meth:`_predict`): with the midpoint kinetics.
-
-        With the explicit kinetics it starts from wⁿ.
-        """
-        return self.kinetics == "midpoint"
-
     def _predict(self, dt: float) -> None:
-        """The unknowns extrapolated linearly from the last two steps (``predictor`` set).
+        """The unknowns extrapolated linearly from the last two steps, to tⁿ + Δt.
 
-        w = wⁿ + (Δt/Δtⁿ⁻¹)(wⁿ − wⁿ⁻¹): the midpoint kinetics' membrane (Δt/2), and Newton's
-        first iterate (Δt: about one iteration fewer a step). A step whose equations have
-        more than one solution within reach may land on another one than from wⁿ.
+        w = wⁿ + (Δt/Δtⁿ⁻¹)(wⁿ − wⁿ⁻¹): the membrane of the midpoint kinetics (Δt/2). Newton
+        starts from wⁿ, never from it: a step's equations can have more than one solution
+        within reach (the leading edge down on the wall or not), and a start from the
+        extrapolation can land on another one.
         """
-        if self._previous is None or not self.predictor:
+        if self._previous is None:
             return
         w_prev, dt_prev = self._previous
         r = dt / dt_prev
