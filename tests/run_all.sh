@@ -1,5 +1,6 @@
 #!/bin/sh
-# ./leuko test, inside the environment: the suite in serial, the parallel tests on 2 MPI ranks
+# ./leuko test, inside the environment: the suite in serial (its files shared out to two
+# pytest processes), the parallel tests on 2 MPI ranks
 # (python3 -m mpi4py makes one failing rank abort all), then every demo in its fast mode,
 # in serial and on 2 MPI ranks.
 # Extra arguments go to pytest (e.g. ./leuko test -k shell).
@@ -8,8 +9,11 @@ cd "$LEUKO_REPO"
 status=0
 failed=""
 
-echo "== serial test suite"
-python3 -m pytest -p no:cacheprovider --color=no "$@" || { status=1; failed="$failed serial"; }
+echo "== serial test suite (two processes, a test file each at a time, if pytest-xdist is there)"
+xdist=""
+python3 -c "import xdist" 2>/dev/null && xdist="-n 2 --dist loadfile"
+# shellcheck disable=SC2086
+python3 -m pytest -p no:cacheprovider --color=no $xdist "$@" || { status=1; failed="$failed serial"; }
 
 echo "== parallel tests on 2 MPI ranks (rank 1 logs to /tmp/leuko-pytest-rank1.log)"
 mpirun -n 2 python3 -m mpi4py -m pytest -p no:cacheprovider --color=no -m "parallel and not launcher" "$@" ||

@@ -1,6 +1,7 @@
 """Studies: grid expansion, sub-communicator groups, one row per scene, failures kept."""
 
 import csv
+import os
 from pathlib import Path
 
 from mpi4py import MPI
@@ -81,6 +82,10 @@ def test_every_study_runs_tiny(path, tmp_path_factory):
     """Each study of studies/ at a tiny size: every scene runs, one row each, and the rows
     obey the balance laws (drag linear in τ_w; the adhesion steps balanced, area kept)."""
     comm = MPI.COMM_WORLD
+    if comm.size == 1 and os.environ.get("LEUKO_SERIAL_STUDIES") != "1":
+        # on 2 ranks (./leuko test) the two scenes run at once, each on a 1-rank group: the
+        # same serial runs and checks, so the serial suite does not repeat them
+        pytest.skip("runs on 2 MPI ranks, a scene on each (LEUKO_SERIAL_STUDIES=1: here too)")
     study, items = expand(path, tiny=True)
     kind = items[0]["data"]["kind"]
     tmp = comm.bcast(tmp_path_factory.mktemp("tiny") if comm.rank == 0 else None, root=0)
