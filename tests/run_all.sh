@@ -19,15 +19,38 @@ echo "== parallel tests on 2 MPI ranks (rank 1 logs to /tmp/leuko-pytest-rank1.l
 mpirun -n 2 python3 -m mpi4py -m pytest -p no:cacheprovider --color=no -m "parallel and not launcher" "$@" ||
     { status=1; failed="$failed parallel"; cat /tmp/leuko-pytest-rank1.log 2>/dev/null; }
 
-echo "== demos (fast mode)"
-for demo in demos/*.py; do
-    [ -e "$demo" ] || continue
-    echo "-- $demo"
-    if python3 "$demo" --fast --out "/tmp/leuko-demos/$(basename "$demo" .py)"; then
-        echo "demo passed: $demo"
+echo "== demos (fast mode), two at a time"
+# each demo's output is kept in its folder's demo.log and shown when it has finished
+demo_serial() {
+    name=$(basename "$1" .py)
+    mkdir -p "/tmp/leuko-demos/$name"
+    python3 "$1" --fast --out "/tmp/leuko-demos/$name" > "/tmp/leuko-demos/$name/demo.log" 2>&1
+}
+demo_report() {  # demo, exit status
+    echo "-- $1"
+    cat "/tmp/leuko-demos/$(basename "$1" .py)/demo.log"
+    if [ "$2" -eq 0 ]; then
+        echo "demo passed: $1"
     else
         status=1
-        failed="$failed $demo"
+        failed="$failed $1"
+    fi
+}
+set -- demos/*.py
+while [ $# -gt 0 ]; do
+    [ -e "$1" ] || { shift; continue; }
+    a=$1; shift
+    demo_serial "$a" & pa=$!
+    b=""
+    if [ $# -gt 0 ]; then
+        b=$1; shift
+        demo_serial "$b" & pb=$!
+    fi
+    wait $pa; ra=$?
+    demo_report "$a" $ra
+    if [ -n "$b" ]; then
+        wait $pb; rb=$?
+        demo_report "$b" $rb
     fi
 done
 
