@@ -1,6 +1,6 @@
 #!/bin/sh
-# ./leuko test, inside the environment: the suite in serial (its files shared out to two
-# pytest processes), the parallel tests on 2 MPI ranks
+# ./leuko test, inside the environment: the suite in serial (its tests shared out to two
+# pytest processes; those of a module fixture kept together), the parallel tests on 2 MPI ranks
 # (python3 -m mpi4py makes one failing rank abort all), then every demo in its fast mode,
 # in serial and on 2 MPI ranks.
 # Extra arguments go to pytest (e.g. ./leuko test -k shell).
@@ -9,9 +9,9 @@ cd "$LEUKO_REPO"
 status=0
 failed=""
 
-echo "== serial test suite (two processes, a test file each at a time, if pytest-xdist is there)"
+echo "== serial test suite (shared out to two pytest processes, if pytest-xdist is there)"
 xdist=""
-python3 -c "import xdist" 2>/dev/null && xdist="-n 2 --dist loadfile"
+python3 -c "import xdist" 2>/dev/null && xdist="-n 2 --dist loadgroup"
 # shellcheck disable=SC2086
 python3 -m pytest -p no:cacheprovider --color=no $xdist "$@" || { status=1; failed="$failed serial"; }
 

@@ -13,6 +13,9 @@ from dolfinx_leuko.physics.peeling_zone import centroid_x, contact_run, peeling_
 from dolfinx_leuko.problems.bond_state import BondState, KineticsData
 from dolfinx_leuko.runners.equilibrium import solve_equilibrium
 
+# the module fixture is built once: these tests run in one pytest-xdist process
+pytestmark = pytest.mark.xdist_group("closure")
+
 
 def test_peeling_zone_is_mesh_independent():
     """A stretch falling linearly to zero at σ = 0.3 and a linear density: δ and the bond

@@ -11,6 +11,9 @@ import pytest
 
 from dolfinx_leuko.io.tables import read_vtx, vtx_times, write_vtx_step
 
+# the module fixture is built once: these tests run in one pytest-xdist process
+pytestmark = pytest.mark.xdist_group("outputs_fields")
+
 SCENE = ('kind = "adhesion"\nname = "f"\n[shape]\ncontact_length = "1.5 um"\n'
          '[mesh]\nedge = "40 nm"\nmargin = "0.3 um"\n'
          '[time]\nfirst_step = "0.01 s"\nend = "0.02 s"\nfields_every = "0.005 s"\n')

@@ -14,7 +14,9 @@ SCENE = ('kind = "adhesion"\nname = "r"\n[shape]\ncontact_length = "1.5 um"\n'
          '[mesh]\nedge = "40 nm"\nmargin = "0.3 um"\n'
          '[time]\nfirst_step = "0.01 s"\nend = "0.02 s"\nfields_every = "0.01 s"\n')
 
-pytestmark = pytest.mark.skipif(MPI.COMM_WORLD.size > 1, reason="serial (runs subprocesses)")
+# the module fixture is built once: these tests run in one pytest-xdist process
+pytestmark = [pytest.mark.skipif(MPI.COMM_WORLD.size > 1, reason="serial (runs subprocesses)"),
+              pytest.mark.xdist_group("outputs_resume")]
 
 
 def leuko(cwd, *args):
