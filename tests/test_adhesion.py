@@ -221,15 +221,17 @@ def test_adhesion_serial_equals_parallel():
             assert ra[k] == pytest.approx(rb[k], rel=1e-6), k
 
 
-def test_resume_gives_the_same_run(tmp_path):
+@pytest.mark.parametrize("kinetics", ["explicit", "midpoint"])
+def test_resume_gives_the_same_run(tmp_path, kinetics):
     """A run stopped after 5 steps and resumed from its checkpoint follows the same path as
-    the run that was not stopped (to 1e-8)."""
+    the run that was not stopped (to 1e-8); with the midpoint kinetics the checkpoint carries
+    the last step's start, which the first step after the resume extrapolates from."""
     if MPI.COMM_WORLD.size > 1:
         pytest.skip("serial")
     scene = tmp_path / "s.toml"
     scene.write_text('kind = "adhesion"\nname = "r"\n[shape]\ncontact_length = "1.5 um"\n'
                      '[mesh]\nedge = "40 nm"\nmargin = "0.3 um"\n[time]\nfirst_step = "0.01 s"'
-                     '\nmax_steps = 10\n')
+                     f'\nmax_steps = 10\nkinetics = "{kinetics}"\n')
 
     def leuko(*args):
         r = subprocess.run([sys.executable, "-m", "dolfinx_leuko", "run", *args],

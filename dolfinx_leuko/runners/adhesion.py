@@ -36,7 +36,8 @@ Scene tables (all lengths and times may be strings with units):
   failures cut below it), ``max_step`` (0.2 s), ``max_change`` (of N_b0 per step, 0.02),
   ``max_log_change`` (of ln N_b per step where bonds decay, 0.1), ``kinetics`` (the
   stretch the step's kinetics see: ``explicit``, at its start, or ``midpoint``),
-  ``shape_tol`` (membrane motion per step, 20 nm), ``flow_tol`` (20 nm), ``fields_every`` (1 s), ``max_steps``;
+  ``shape_tol`` (membrane motion per step, 20 nm), ``flow_tol`` (20 nm), ``fields_every``
+  (1 s), ``max_steps``;
 - ``[output] checkpoint_every`` (steps, 10);
 - ``[solver] tol``, ``relax`` (the t0 fixed point), ``rate_law`` (``dembo`` or ``bell``);
 - ``[model]``: the closures (:mod:`dolfinx_leuko.closure`): ``kinetic_load`` (``local``,
@@ -53,6 +54,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from dolfinx import fem
 
 from dolfinx_leuko.closure import FluidResultant, KineticLoad, ModelOptions
 from dolfinx_leuko.continuation import ramp_fluid_load
@@ -175,9 +177,17 @@ class Adhesion:
         return self.shell.shape_everywhere()[:, 1:]
 
     def functions(self) -> dict:
-        """The shell's distributed unknowns and fields, by the name a checkpoint gives them."""
+        """The shell's distributed unknowns and fields, by the name a checkpoint gives them.
+
+        With them wⁿ⁻¹ of the midpoint kinetics (``previous_w{k}``), once there is one.
+        """
         out = {f"w{k}": f for k, f in enumerate(self.shell.w)}
         out.update({f"field_{k}": f for k, f in self.shell.fields.items()})
+        if self._previous is not None:
+            for k, (f, a) in enumerate(zip(self.shell.w, self._previous[0])):
+                g = fem.Function(f.function_space)
+                g.x.array[:] = a
+                out[f"previous_w{k}"] = g
         return out
 
     def state(self) -> dict:
@@ -185,7 +195,8 @@ class Adhesion:
         st = dict(t=self.t, dt=self.dt, step=self.step, x_flow=self.x_flow,
                   exterior_solves=self.exterior_solves, t_p=self.t_p,
                   N_edge_prev=self.N_edge_prev, flow_fx=self.flow_result.fx,
-                  flow_fy=self.flow_result.fy, flow_tz=self.flow_result.tz)
+                  flow_fy=self.flow_result.fy, flow_tz=self.flow_result.tz,
+                  dt_previous=None if self._previous is None else self._previous[1])
         if self.comm.rank == 0 and self.interior.msh is not None:
             st.update({f"interior_{k}": v for k, v in self.interior.state().items()})
             st.update(self.coupling.state())
@@ -195,6 +206,7 @@ class Adhesion:
         """Put back a :meth:`state` and the gathered :meth:`functions` (any rank count)."""
         from dolfinx_leuko.io.checkpoint import scatter_function
 
+        self._previous = None
         for name, f in self.functions().items():
             scatter_function(f, *functions[name], name)
         self.t, self.dt, self.step = float(st["t"]), float(st["dt"]), int(st["step"])
@@ -202,7 +214,17 @@ class Adhesion:
         self.exterior_solves = int(st["exterior_solves"])
         self.t_p = None if st["t_p"] is None else float(st["t_p"])
         self.N_edge_prev = st["N_edge_prev"]
-        self._previous = None  # the first step after a resume: explicit kinetics
+        # wⁿ⁻¹ of the midpoint kinetics (a checkpoint of an earlier version has none: the
+        # first step after the resume then takes the explicit kinetics)
+        dt_prev = st.get("dt_previous")
+        names = [f"previous_w{k}" for k in range(len(self.shell.w))]
+        if dt_prev is not None and all(n in functions for n in names):
+            prev = []
+            for f, n in zip(self.shell.w, names):
+                g = fem.Function(f.function_space)
+                scatter_function(g, *functions[n], n)
+                prev.append(g.x.array.copy())
+            self._previous = (prev, float(dt_prev))
         fr = self.flow_result
         fr.fx, fr.fy, fr.tz = float(st["flow_fx"]), float(st["flow_fy"]), float(st["flow_tz"])
         if self.comm.rank == 0 and "interior_x" in st:
