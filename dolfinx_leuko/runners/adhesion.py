@@ -5,8 +5,9 @@
    τ_w0 the t0 equilibrium is taken under τ_w0 and the flow steps to τ_w at t0+ (a flow
    onset: the cell then creeps at a rate set by μ_c, which makes μ_c measurable).
 2. Time steps (backward Euler, adaptive Δt), each:
-   - the bond density advanced by the kinetics at the current stretch (exact Riccati step,
-     eqs 7-9), new bonds anchored under the membrane (operator splitting);
+   - the bond density advanced by the kinetics at a fixed stretch (exact Riccati step,
+     eqs 7-9): the membrane's at the step's start, or at its predicted middle
+     (``time.kinetics``); new bonds anchored under the membrane (operator splitting);
    - the shell and the cytoplasm solved together: one Newton solve of the shell with the
      condensed interior operator (:mod:`dolfinx_leuko.coupling.interior`), the interior mesh
      moved by ALE to the shape at the start of the step and remeshed when its quality drops;
