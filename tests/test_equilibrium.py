@@ -87,7 +87,6 @@ def test_one_peeling_zone_rule_for_equilibrium_and_adhesion(tmp_path):
     assert run["peeling_zone_ratio_t0"] == pytest.approx(eq["tension_zone_ratio"], rel=0.01)
 
 
-
 def test_aitken_relaxation_solves_a_linear_fixed_point():
     """On a linear map G(y) = m y + c, Aitken's factor after one step is the exact secant
     1/(1 − m), so the next step lands on the fixed point; a fixed relaxation of 0.7 would

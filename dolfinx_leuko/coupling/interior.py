@@ -241,15 +241,21 @@ class ViscousCoupling:
                 "coupling_builds": self.operator_builds}
 
     def restore(self, st: dict) -> None:
-        """Put back :meth:`state` (the interior mesh is restored by its own state)."""
-        if self.K is not None:  # the next step builds K from the restored block
-            self.K.destroy()
-            self.K = None
+        """Put back :meth:`state` (the interior mesh is restored by its own state).
+
+        Rank 0 only; :meth:`drop_matrix` (on every rank) makes the next step build K anew.
+        """
         if self.comm.rank == 0 and "coupling_x_D" in st:
             self._x_D, self._Kc = st["coupling_x_D"], st["coupling_Kc"]
             self.operator_builds = int(st["coupling_builds"])
             # the columns in this partition's numbering (the checkpoint's may be another's)
             self._cols = self._condense(self.interior.condensed())[0]
+
+    def drop_matrix(self) -> None:
+        """Free K (collective): the next :meth:`begin_step` builds it from the kept block."""
+        if self.K is not None:
+            self.K.destroy()
+            self.K = None
 
     # -- the hooks of newton_block ----------------------------------------------------------
     def add_residual(self, b: PETSc.Vec) -> None:

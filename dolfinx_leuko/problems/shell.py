@@ -246,11 +246,8 @@ class Shell:
 
     # -- diagnostics -----------------------------------------------------------------------
     def _scalar(self, template) -> float:
-        key = ("scalar", id(template))
-        if key not in self._compiled:  # bound once: it reads the shell's functions in place
-            wmap, cmap = self._maps
-            self._compiled[key] = (template, template.create([], self.ring.mesh, wmap, cmap))
-        form = self._compiled[key][1]
+        wmap, cmap = self._maps
+        form = self.compiled(template, lambda: template.create([], self.ring.mesh, wmap, cmap))
         return self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
 
     def area(self) -> float:
@@ -321,8 +318,8 @@ class Shell:
         """(σ, x, y) at the P2 nodes, sorted by σ, as :meth:`shape` but on every rank."""
         return self.comm.bcast(self.shape(), root=0)
 
-    def compiled(self, key: str, build):
-        """The form ``build()`` on this shell's own functions, compiled once per shell.
+    def compiled(self, key, build):
+        """The form ``build()`` on this shell's own functions, compiled once per ``key``.
 
         It serves every later call: the functions it reads are updated in place.
         """

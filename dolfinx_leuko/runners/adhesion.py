@@ -228,6 +228,7 @@ class Adhesion:
             self._previous = (prev, float(dt_prev))
         fr = self.flow_result
         fr.fx, fr.fy, fr.tz = float(st["flow_fx"]), float(st["flow_fy"]), float(st["flow_tz"])
+        self.coupling.drop_matrix()  # (collective) rebuilt from the restored block
         if self.comm.rank == 0 and "interior_x" in st:
             self.interior.restore({k: st[f"interior_{k}"] for k in
                                    ("x", "cells", "sigma", "remeshes")})
@@ -287,12 +288,14 @@ class Adhesion:
         # break within one step of min_step: the exact kinetics step takes that in one go
         dt = max(dt, min(cfg.min_step, stepper.dt))
         self._N_old, self._x_old = bonds.N.x.array.copy(), self._shape()
-        w_n = [f.x.array.copy() for f in self.shell.w]
+        midpoint = self.kinetics == "midpoint"
+        w_n = [f.x.array.copy() for f in self.shell.w] if midpoint else None
         res, info, x_new, move = stepper.attempt(
             self._state, lambda dt: self._try_step(dt, ramp), dt,
             where=f"from t = {self.t:.6g} s (step {self.step + 1})")
         dt = stepper.dt
-        self._previous = None if ramp else (w_n, dt)  # for the next step's midpoint kinetics
+        # wⁿ⁻¹ for the next step's midpoint kinetics
+        self._previous = None if ramp or not midpoint else (w_n, dt)
         self.t += dt
         self.step += 1
         # the next step: grow, but keep the membrane's motion per step near shape_tol
