@@ -333,3 +333,36 @@ def test_self_intersecting_points_are_refused():
         shapes.from_points(xy, 0.01)
     with pytest.raises(shapes.ShapeError, match="crosses the wall"):
         shapes.from_points(xy - [0, 1], 0.01)
+
+
+def _leaning_cell(shift: float) -> shapes.Outline:
+    """An asymmetric cell leaning downstream (points shape), translated by ``shift`` R_c."""
+    t = np.linspace(0.0, 2.0 * math.pi, 721)[:-1]
+    r = 1.0 + 0.12 * np.cos(t - 0.6) + 0.05 * np.sin(2.0 * t)
+    xy = np.column_stack([r * np.cos(t), 0.93 + r * np.sin(t)])
+    xy = xy[xy[:, 1] >= 0.0]
+    xy = xy[np.argsort(np.arctan2(xy[:, 1] - 0.93, xy[:, 0]))]
+    return shapes.from_points(xy + [shift, 0.0], 0.01)
+
+
+def test_drag_is_invariant_under_translation_along_the_wall():
+    """The channel follows the cell (it is centred at its centroid): the same leaning shape
+    at x = 0 and 40 µm downstream gets the same drag and torque about O to 1e-4 (volume
+    method; measured: 2e-6 and 4e-7). gmsh does not mesh the translated geometry into the
+    translated mesh, so the lift, a surface integral, agrees to its discretisation error
+    (measured: 1.4e-4; the surface and volume drags of one mesh differ by 6e-5). In a channel
+    fixed around x = 0 the cell 40 µm downstream is nearer the outlet, where p = 0: the
+    pressure about it is lower, and its lift changes by 26 %, its torque by 0.4 %."""
+    comm = MPI.COMM_WORLD
+    p = make_parameters()
+    shift = 40e-4 / p.cell_radius
+    res = []
+    for s in (0.0, shift):
+        flow = ExteriorFlow(comm, p, sizes=ChannelSizes(wedge=0.01))
+        res.append(flow.solve(_leaning_cell(s), tables=False))
+        flow.flow.destroy()
+    a, b = res
+    assert abs(a.tz) > 1.0 and abs(a.fy) > 0.1 * abs(a.fx)  # a shape with lift and torque
+    assert b.fx == pytest.approx(a.fx, rel=1e-4)
+    assert b.tz == pytest.approx(a.tz, rel=1e-4)
+    assert b.fy == pytest.approx(a.fy, rel=5e-4)

@@ -1,7 +1,8 @@
 """gmsh meshes of the 2D channel with a cell on its lower wall (paper Fig 3a), rank 0 only.
 
 Lengths are in units of the cell radius R_c. The channel runs from 8 cell diameters upstream
-of the cell centroid to 13 downstream (the paper's entrance and exit lengths), between the wall
+of the cell centroid to 13 downstream (the paper's entrance and exit lengths), wherever the
+cell is along the wall (the channel is meshed anew around each shape), between the wall
 y = 0 (the endothelium) and y = D. The cell's wetted outline (:mod:`.shapes`) is joined to the
 wall by two short segments normal to it at the cut points (gap = h_cut), so the contact wedges
 are cut. Cells are order 2 so that their edges lie on the curved cell surface.
@@ -74,10 +75,12 @@ def _ellipse_pieces(geo, outline: Outline, p_start: int, p_end: int, n: int = 4)
     return curves
 
 
-def channel_key(outline: Outline, height: float, sizes: ChannelSizes) -> str:
+def channel_key(outline: Outline, height: float, sizes: ChannelSizes,
+                x_centre: float = 0.0) -> str:
     """A hash of everything the mesh depends on (for the mesh cache)."""
     spec = {
-        "v": 1,
+        "v": 2,
+        "x_centre": x_centre,
         "kind": outline.kind,
         "start": outline.start,
         "end": outline.end,
@@ -174,12 +177,17 @@ def build_channel(gmsh, outline: Outline, height: float, sizes: ChannelSizes,
 
 
 def channel_mesh(outline: Outline, height: float, sizes: ChannelSizes,
-                 comm: MPI.Comm = MPI.COMM_WORLD, cache: Path | None = None) -> Meshed:
+                 comm: MPI.Comm = MPI.COMM_WORLD, cache: Path | None = None,
+                 x_centre: float | None = None) -> Meshed:
     """The distributed DOLFINx mesh of the channel with the cell; gmsh runs on rank 0.
 
-    With ``cache`` (a folder), the .msh file is kept there under a hash of the geometry and
-    the sizes and read back next time.
+    The channel spans ``x_centre`` − UPSTREAM to ``x_centre`` + DOWNSTREAM; by default
+    ``x_centre`` is the cell's centroid, so that the channel follows a cell that travels
+    (a shape translated along the wall gets the same mesh, translated). With ``cache`` (a
+    folder), the .msh file is kept there under a hash of the geometry and the sizes and read
+    back next time.
     """
-    key = channel_key(outline, height, sizes)
-    return to_dolfinx(lambda g: build_channel(g, outline, height, sizes), comm, sizes.order,
-                      TAGS, cache=cache, key=f"channel-{key}")
+    xc = float(outline.centroid[0]) if x_centre is None else float(x_centre)
+    key = channel_key(outline, height, sizes, xc)
+    return to_dolfinx(lambda g: build_channel(g, outline, height, sizes, xc), comm,
+                      sizes.order, TAGS, cache=cache, key=f"channel-{key}")

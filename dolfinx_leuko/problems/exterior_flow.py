@@ -161,8 +161,9 @@ class ExteriorFlow:
         sig = self.stress()
         eps = 1e-7
         # wall, upstream and downstream of the cell: shear σ_xy, pressure −σ_yy
-        xs = np.concatenate([np.linspace(-channel.UPSTREAM, outline.start[0], 300),
-                             np.linspace(outline.end[0], channel.DOWNSTREAM, 400)])
+        xc = outline.centroid[0]  # the channel's centre (channel.channel_mesh)
+        xs = np.concatenate([np.linspace(xc - channel.UPSTREAM, outline.start[0], 300),
+                             np.linspace(outline.end[0], xc + channel.DOWNSTREAM, 400)])
         pts = np.column_stack([xs, np.full_like(xs, eps)])
         s = scifem.evaluate_function(sig, pts).reshape(-1, 2, 2)
         result.wall_table = {"x": xs, "shear": s[:, 0, 1], "normal": s[:, 1, 1]}
