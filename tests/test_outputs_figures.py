@@ -9,7 +9,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-UNIT = re.compile(r"\((µm|s|dimensionless|10⁻⁵ dyn)\)")
+UNIT = re.compile(r"\((µm|s|µm/s|dimensionless|10⁻⁵ dyn)\)")
 
 
 def _run_data(t_p=0.6):
@@ -20,7 +20,11 @@ def _run_data(t_p=0.6):
     rows = [{"t_s": s, "contact_length_um": 2.0 + s, "wall_contact_length_um": 3.0 + s,
              "shape_ratio": 0.768673 + 1e-5 * math.sin(5 * s),
              "tension_zone_ratio": 0.05 + 0.01 * s,
-             "drag_force_dyn": 1.86e-5 + 1e-9 * s} for s in t]
+             "drag_force_dyn": 1.86e-5 + 1e-9 * s, "width_um": 8.0,
+             "centroid_x_um": 2.0 + 1e-6 * s, "trailing_edge_x_um": -1.0 + s,
+             "leading_edge_x_um": 1.0 + s, "peeling_velocity_um_s": 1.0 + 1e-7 * s,
+             "trailing_edge_speed_um_s": 1.0, "centroid_speed_um_s": 1e-6,
+             "rotation_rate_deg_s": -1.0} for s in t]
     n0 = 3e10 * R**2
     snaps = []
     for s in t:
@@ -68,7 +72,7 @@ def test_adhesion_figures_label_every_axis(tmp_path, figures, t_p):
 
     rows, snaps, sim = _run_data(t_p)
     plot_all(tmp_path, rows, snaps, sim, title=title_of(sim, "tiny"))
-    assert set(figures) == {"shapes.png", "history.png", "peeling_zone.png"}
+    assert set(figures) == {"shapes.png", "history.png", "peeling_zone.png", "motion.png"}
     for name, fig in figures.items():
         for ax in fig.axes:
             # shared x axes label only the bottom panel

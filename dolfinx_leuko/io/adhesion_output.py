@@ -297,6 +297,7 @@ class Writer:
             "interior_remeshes": sim.interior.remeshes if self.comm.rank == 0 else None,
             "time_unit_s": sim.tstar,
             "stopped": stopped,
+            **motion_summary(rows, sim),
             **times,  # wall_time_s, cpu_time_s (dolfinx_leuko.io.clock)
         }
 
@@ -311,6 +312,40 @@ class Writer:
 
 
 SNAPSHOTS = Path("checkpoint") / "snapshots"
+
+
+def motion_summary(rows: list[dict], sim) -> dict:
+    """The motion after t_p (docs/model.md §7.5; µm, µm/s, degrees) and the regime.
+
+    ``motion_regime``: ``detachment`` (t_e: no bond left at N_bc), ``firm adhesion`` (t_p not
+    reached), ``rolling`` (the centroid's velocity settled after t_p) or ``peeling`` (t_p
+    reached, neither).
+    """
+    from dolfinx_leuko.physics.motion import summarise
+
+    col = lambda k: [float(r.get(k, "nan")) for r in rows]  # noqa: E731
+    m = summarise(col("t_s"), col("centroid_x_um"), col("trailing_edge_x_um"),
+                  np.radians(col("rotation_deg")), col("peeling_velocity_um_s"),
+                  sim.R * 1e4, sim.t_p, sim.detached)
+    if sim.detached is not None:
+        regime, why = "detachment", None
+    elif sim.t_p is None:
+        regime, why = "firm adhesion", f"t_p not reached by t = {sim.t:.4g} s"
+    else:
+        regime = "rolling" if m["rolling_velocity"] is not None else "peeling"
+        why = f"bonds at N_bc or more remain at the end, t = {sim.t:.4g} s"
+    return {
+        "motion_regime": regime,
+        "detachment_reason": why,  # why detachment_time_s is null (None when it is not)
+        "displacement_tp_te_um": m["displacement_tp_te"],
+        "displacement_tp_end_um": m["displacement_tp_end"],
+        "trailing_edge_displacement_tp_end_um": m["trailing_edge_displacement_tp_end"],
+        "rotation_tp_end_deg": m["rotation_tp_end_deg"],
+        "rolling_fraction": m["rolling_fraction"],
+        "mean_peeling_velocity_um_s": m["mean_peeling_velocity"],
+        "paper_displacement_estimate_um": m["paper_displacement_estimate"],
+        "rolling_velocity_um_s": m["rolling_velocity"],
+    }
 
 
 def plotted_states(times: list[float], t_p: float | None) -> list[int]:

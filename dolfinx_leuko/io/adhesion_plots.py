@@ -71,7 +71,7 @@ def _save(fig, path: Path) -> None:
 
 def plot_all(out: Path, rows: list[dict], snapshots: list, sim,
              title: str | None = None) -> dict:
-    """Write shapes.png, history.png and peeling_zone.png.
+    """Write shapes.png, history.png, peeling_zone.png and (with the motion columns) motion.png.
 
     ``rows``: the history of the whole run; ``snapshots``: (t, shape, (σ, N_b, y, x)) of the
     states to draw from (at least the first and the last); ``title``: the scene and its
@@ -93,6 +93,63 @@ def plot_all(out: Path, rows: list[dict], snapshots: list, sim,
     drawn["history.png"] = _plot_history(out / "history.png", rows, sim.t_p, title)
     drawn["peeling_zone.png"] = _plot_peeling_zone(out / "peeling_zone.png", snapshots,
                                                    sim, times, title)
+    if "centroid_x_um" in rows[0]:
+        drawn["motion.png"] = _plot_motion(out / "motion.png", rows, sim.t_p, title)
+    return drawn
+
+
+def _smooth(t: np.ndarray, f: np.ndarray, window: float) -> np.ndarray:
+    """The mean of f over the records within ``window``/2 of each time (NaN ignored)."""
+    out = np.full_like(f, np.nan)
+    ok = np.isfinite(f)
+    for k, tk in enumerate(t):
+        inside = ok & (np.abs(t - tk) <= 0.5 * window)
+        if inside.any():
+            out[k] = f[inside].mean()
+    return out
+
+
+def _plot_motion(path: Path, rows: list[dict], tp, title: str) -> list[dict]:
+    """Positions along the wall and velocities against time; returns one entry a panel.
+
+    Positions: the centroid, P_c and the leading edge (where N_b crosses N_bc). Velocities:
+    V_p of eq 11 at P_c (0 before t_p), the measured speeds of P_c and of the centroid, and
+    −R_c dθ/dt (the speed of rolling without slip at the measured rotation rate), each
+    averaged over a fiftieth of the run (P_c moves by whole shell elements).
+    """
+    import matplotlib.pyplot as plt
+
+    t = np.array([r["t_s"] for r in rows])
+    col = lambda k: np.array([float(r[k]) for r in rows])  # noqa: E731
+    fig, axs = plt.subplots(2, 1, figsize=(7.5, 7), sharex=True)
+    for key, lab, c in (("centroid_x_um", "centroid", "C0"),
+                        ("trailing_edge_x_um", "trailing edge P_c", "C3"),
+                        ("leading_edge_x_um", "leading edge", "C2")):
+        axs[0].plot(t, col(key), c, label=lab)
+    axs[0].set_ylabel("position x along the wall (µm)")
+    window = max(t[-1] - t[0], 1e-300) / 50.0
+    rate = col("rotation_rate_deg_s")
+    radius = np.array([0.5 * float(r["width_um"]) for r in rows])  # ~ the cell's radius
+    for f, lab, c in ((col("peeling_velocity_um_s"), "V_p, eq 11 at P_c", "C1"),
+                      (_smooth(t, col("trailing_edge_speed_um_s"), window),
+                       "dP_c/dt (measured)", "C3"),
+                      (_smooth(t, col("centroid_speed_um_s"), window),
+                       "centroid speed (measured)", "C0"),
+                      (_smooth(t, -np.radians(rate) * radius, window),
+                       "−(W_c/2) dθ/dt (rolling)", "C4")):
+        axs[1].plot(t, f, c, label=lab)
+    axs[1].set_ylabel("velocity (µm/s)")
+    axs[1].set_xlabel("time t (s)")
+    drawn = []
+    for a in axs:
+        a.grid(alpha=0.3)
+        plain_ticks(a)
+        if tp is not None:
+            _tp_line(a, tp)
+        a.legend(fontsize=8)
+        drawn.append({"ylabel": a.get_ylabel(), "xlabel": "time t (s)"})
+    fig.suptitle(title, fontsize=10)
+    _save(fig, path)
     return drawn
 
 

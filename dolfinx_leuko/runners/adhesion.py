@@ -87,6 +87,8 @@ from dolfinx_leuko.stepping import Arrays, Composite, StepController
 # cell is ~1 in these units). The coupled term's large entries (D/Δt) set a round-off floor
 # near 1e-11 that the default 1e-11 would not always reach.
 NEWTON_ATOL = 1e-9
+# what the motion's measured speeds difference against (runners.adhesion_diagnostics._motion)
+MOTION_KEYS = ("t", "xc", "pc", "theta")
 # The circle start: the fraction of the fluid load applied elastically at 0+ to tilt the bonds
 PRELOAD = 1e-3
 
@@ -158,6 +160,7 @@ class Adhesion:
         self.detached = None
         self.interrupted: str | None = None  # the signal that stopped the run
         self.N_edge_prev = None
+        self.motion: dict | None = None  # the last record's positions (diagnostics._motion)
         self.kinetics = cfg.kinetics  # the stretch the kinetics see (:meth:`_advance_bonds`)
         self._previous = None  # (wⁿ⁻¹, Δtⁿ⁻¹) of the last accepted step
         self.zone0 = -0.5 * self.setup.zone_length  # the trailing end at t0 (σ)
@@ -197,7 +200,9 @@ class Adhesion:
                   exterior_solves=self.exterior_solves, t_p=self.t_p,
                   N_edge_prev=self.N_edge_prev, flow_fx=self.flow_result.fx,
                   flow_fy=self.flow_result.fy, flow_tz=self.flow_result.tz,
-                  dt_previous=None if self._previous is None else self._previous[1])
+                  dt_previous=None if self._previous is None else self._previous[1],
+                  motion=None if self.motion is None else np.array(
+                      [self.motion[k] for k in MOTION_KEYS]))
         if self.comm.rank == 0 and self.interior.msh is not None:
             st.update({f"interior_{k}": v for k, v in self.interior.state().items()})
             st.update(self.coupling.state())
@@ -215,6 +220,8 @@ class Adhesion:
         self.exterior_solves = int(st["exterior_solves"])
         self.t_p = None if st["t_p"] is None else float(st["t_p"])
         self.N_edge_prev = st["N_edge_prev"]
+        m = st.get("motion")
+        self.motion = None if m is None else dict(zip(MOTION_KEYS, map(float, m)))
         # wⁿ⁻¹ of the midpoint kinetics (a checkpoint of an earlier version has none: the
         # first step after the resume then takes the explicit kinetics)
         dt_prev = st.get("dt_previous")

@@ -15,6 +15,8 @@ import numpy as np
 
 from dolfinx_leuko.coupling.exterior import applied_fluid_resultant
 from dolfinx_leuko.gather import gather_by_sigma
+from dolfinx_leuko.geometry.ring import position
+from dolfinx_leuko.physics import kinetics, motion
 from dolfinx_leuko.physics.peeling_zone import contact_run, peeling_zone
 from dolfinx_leuko.scaling import Scaling
 
@@ -45,8 +47,11 @@ def diagnostics(sim, extra: dict) -> dict:
     n = bonds.N.function_space.dofmap.index_map.size_local
     # one entry per material point: at a cell end the two DG1 values differ only where a
     # bonded zone ends; the bonded side's (larger N) is kept, whatever the ranks' order
-    s, Nn, xin, vecn, xn = gather_by_sigma(sim.comm, bonds.sigma[:n], bonds.N.x.array[:n],
-                                           xi[:n], vec[:n], x[:n], merge="max")
+    kp, km = bonds.rates(xi)
+    Nr, Nl = bonds.densities()
+    rate = kinetics.rate(bonds.N.x.array, kp, km, Nr, Nl)  # eq 7 at fixed s
+    s, Nn, xin, vecn, xn, rn = gather_by_sigma(sim.comm, bonds.sigma[:n], bonds.N.x.array[:n],
+                                               xi[:n], vec[:n], x[:n], rate[:n], merge="max")
     bonded = contact_run(s, Nn > bonds.N_c)
     out = {"t_s": sim.t, "dt_s": extra.get("dt", 0.0)}
     if bonded.any():
@@ -97,4 +102,38 @@ def diagnostics(sim, extra: dict) -> dict:
         "interior_quality": extra.get("quality", float("nan")),
         "exterior_solves": sim.exterior_solves,
     })
+    out.update(_motion(sim, xn[:, 0], Nn, rn, bonded))
     return out
+
+
+def _motion(sim, x_wall, N, rate, bonded) -> dict:
+    """The cell's motion (:mod:`dolfinx_leuko.physics.motion`; µm, µm/s, degrees).
+
+    The centroid, P_c and the leading edge (where N_b crosses N_bc), the rotation of the
+    material points, V_p of eq 11 at P_c, and the measured speeds of the centroid and of
+    P_c since the last record (``sim.motion``, kept in the checkpoint).
+    """
+    um = sim.R * 1e4
+    xs = sim.shell.shape_everywhere()
+    xc, yc = motion.centroid(xs[:, 1], xs[:, 2])
+    prev = sim.motion
+    X = position(xs[:, 0])  # the material points on the reference circle
+    theta = motion.unwrap(None if prev is None else prev["theta"],
+                          motion.rotation(np.arctan2(X[:, 1], X[:, 0]), xs[:, 1], xs[:, 2]))
+    edges = motion.contact_edges(x_wall, N, bonded, sim.bonds.N_c)
+    nan = float("nan")
+    pc, front, vp = nan, nan, nan
+    if edges is not None:
+        pc, front, k, towards = edges
+        # the paper's V_p: 0 before t_p, eq 11 at P_c after
+        vp = 0.0 if sim.t_p is None else motion.peeling_velocity(x_wall, N, rate, k, towards)
+    now = {"t": sim.t, "xc": xc, "pc": pc, "theta": theta}
+    dt = nan if prev is None else sim.t - prev["t"]
+    speed = (lambda key: (now[key] - prev[key]) / dt * um) if prev is not None and dt > 0 \
+        else (lambda key: nan)
+    sim.motion = now
+    return {"centroid_x_um": xc * um, "centroid_y_um": yc * um,
+            "trailing_edge_x_um": pc * um, "leading_edge_x_um": front * um,
+            "rotation_deg": math.degrees(theta), "peeling_velocity_um_s": vp * um,
+            "trailing_edge_speed_um_s": speed("pc"), "centroid_speed_um_s": speed("xc"),
+            "rotation_rate_deg_s": math.degrees(speed("theta") / um)}
