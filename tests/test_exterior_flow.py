@@ -345,6 +345,17 @@ def _leaning_cell(shift: float) -> shapes.Outline:
     return shapes.from_points(xy + [shift, 0.0], 0.01)
 
 
+def _mesh_quality(msh) -> tuple[float, float, int]:
+    """(worst, mean, count) of 4√3 A/(ℓ₁² + ℓ₂² + ℓ₃²) over the straight-sided cells."""
+    from dolfinx_leuko.problems.interior_operator import triangle_quality
+
+    n = msh.topology.index_map(2).size_local
+    q = triangle_quality(msh.geometry.x[:, :2], msh.geometry.dofmap[:n, :3])
+    comm = msh.comm
+    return (comm.allreduce(q.min(), op=MPI.MIN), comm.allreduce(q.sum(), op=MPI.SUM)
+            / comm.allreduce(n, op=MPI.SUM), comm.allreduce(n, op=MPI.SUM))
+
+
 def test_drag_is_invariant_under_translation_along_the_wall():
     """The channel follows the cell (it is centred at its centroid): the same leaning shape
     at x = 0 and 40 µm downstream gets the same drag and torque about O to 1e-4 (volume
@@ -356,12 +367,21 @@ def test_drag_is_invariant_under_translation_along_the_wall():
     comm = MPI.COMM_WORLD
     p = make_parameters()
     shift = 40e-4 / p.cell_radius
-    res = []
+    res, quality = [], []
     for s in (0.0, shift):
         flow = ExteriorFlow(comm, p, sizes=ChannelSizes(wedge=0.01))
         res.append(flow.solve(_leaning_cell(s), tables=False))
+        quality.append(_mesh_quality(flow.flow.mesh))
         flow.flow.destroy()
     a, b = res
+    # 40 µm is 5 cell diameters: the mesh around the cell there is as good as at x = 0,
+    # measured by the triangle quality 4√3 A/Σℓ² (1: equilateral): its mean and the number
+    # of cells to 1 %, its worst value to 5 % (measured: mean 0.9652 and 0.9641, worst 0.737
+    # and 0.723 (−2 %); 1501 and 1497 cells: gmsh does not mesh the translated geometry
+    # alike)
+    (w0, m0, n0), (w1, m1, n1) = quality
+    assert m1 == pytest.approx(m0, rel=1e-2) and n1 == pytest.approx(n0, rel=1e-2)
+    assert w1 == pytest.approx(w0, rel=5e-2)
     assert abs(a.tz) > 1.0 and abs(a.fy) > 0.1 * abs(a.fx)  # a shape with lift and torque
     assert b.fx == pytest.approx(a.fx, rel=1e-4)
     assert b.tz == pytest.approx(a.tz, rel=1e-4)
