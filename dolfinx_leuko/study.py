@@ -10,11 +10,14 @@ A study file::
     [sweep]
     "parameters.wall_shear_stress" = [3.0, 6.0, 9.0]
     "shape.contact_length" = ["1 um", "2 um"]      # a full grid over all keys
+    [[extra]]                      # optional scenes besides the grid (their own values)
+    "parameters.wall_shear_stress" = 12.0
     [[plot]]                       # optional figures, plot_<name>.png: summary entries
     name = "drag"                  # against a summary entry or a swept key, one line per
     x = "shape_ratio"              # value of ``group`` (a swept key)
     y = ["drag_per_shear_cm2"]
     group = "parameters.channel_height"
+    # kind = "states": the motion regime of each scene at (x, y[0]), a state diagram
 
 Without ``[[plot]]`` the main summary entries are drawn against the first swept key
 (``study.png``).
@@ -32,7 +35,7 @@ import math
 import time
 import traceback
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from mpi4py import MPI
 
@@ -41,6 +44,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from dolfinx_leuko.log import logger
 from dolfinx_leuko.scene import SceneError, apply_overrides, load_scene_data, read_toml
 
+TEXT_ENTRIES = ("motion_regime",)  # summary entries that are words, kept in study.csv
 PLOTTED = ("drag_force_dyn", "torque_dyn_cm", "peak_cell_shear_ratio",
            "pressure_drop_cell_dyn_cm2", "shape_ratio", "tension_zone_ratio", "bond_tilt_deg",
            "first_rupture_time_s", "peeling_time_s", "contact_length_tp_um",
@@ -57,6 +61,7 @@ class PlotSpec(BaseModel):
     group: str | None = None
     logx: bool = False
     logy: bool = False
+    kind: Literal["lines", "states"] = "lines"  # states: the regime at (x, y[0])
 
 
 class StudyFile(BaseModel):
@@ -67,6 +72,8 @@ class StudyFile(BaseModel):
     base: str | dict[str, Any]
     ranks_per_scene: int = Field(1, ge=1)
     sweep: dict[str, list[Any]] = Field(default_factory=dict)
+    # scenes besides the grid: each a table of values (a row of a state diagram, ...)
+    extra: list[dict[str, Any]] = Field(default_factory=list)
     plot: list[PlotSpec] = Field(default_factory=list)
 
 
@@ -106,8 +113,9 @@ def expand(path: Path, overrides: list[str] | None = None,
                        **{k: study.sweep[k][:1] for k in keys[1:]}}
     scenes = []
     stem = study.name or path.stem
-    for combo in itertools.product(*(study.sweep[k] for k in keys)) if keys else [()]:
-        values = dict(zip(keys, combo))
+    grid = [dict(zip(keys, combo)) for combo in
+            (itertools.product(*(study.sweep[k] for k in keys)) if keys else [()])]
+    for values in grid + ([] if tiny else [dict(e) for e in study.extra]):
         sets = [f"{k}={json.dumps(v)}" for k, v in values.items()]
         name = "-".join([stem] + [f"{k.split('.')[-1]}={_format(v)}" for k, v in values.items()])
         data = apply_overrides(base, sets)
@@ -153,7 +161,13 @@ def run_study(path: Path, out: Path, overrides: list[str] | None = None,
     write_study_csv(out / "study.csv", rows, list(study.sweep))
     plot_study(out, rows, list(study.sweep))
     for spec in study.plot:
-        plot_spec(out, rows, spec)
+        if spec.kind == "states":
+            from dolfinx_leuko.io.state_diagram import plot_states
+
+            plot_states(out / f"plot_{spec.name}.png", rows, spec.x, spec.y[0], _number,
+                        spec.logx, spec.logy, title=study.name or path.stem)
+        else:
+            plot_spec(out, rows, spec)
     failed = [r for r in rows if r["error"]]
     logger.info(f"study '{study.name or path.stem}': {len(rows)} scene(s), {len(failed)} "
                 f"failed, on {ngroups} group(s) of {size} rank(s) -> {out / 'study.csv'}")
@@ -167,7 +181,8 @@ def _run_one(it: dict, index: int, group: int, out: Path, sub, kinds) -> dict:
     try:
         summary = kinds.run(it["scene"], out / it["name"], sub)
         row.update({k: v for k, v in summary.items()
-                    if isinstance(v, int | float) and not isinstance(v, bool)})
+                    if isinstance(v, int | float) and not isinstance(v, bool)
+                    or k in TEXT_ENTRIES and isinstance(v, str)})
     except Exception as e:  # a failed scene is a row, not a lost study
         row["error"] = f"{type(e).__name__}: {e}".replace("\n", " ")
         if sub.rank == 0:

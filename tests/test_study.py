@@ -34,6 +34,30 @@ def test_grid_expansion(tmp_path):
     assert len({s["name"] for s in scenes}) == 4
 
 
+def test_extra_scenes_and_the_state_diagram(tmp_path):
+    """``[[extra]]`` scenes run besides the grid (not in --tiny); a ``states`` plot draws each
+    row's regime at its two values, a failed scene as a failure with its error's name."""
+    from dolfinx_leuko.io.state_diagram import plot_states
+    from dolfinx_leuko.study import _number
+
+    f = tmp_path / "s.toml"
+    f.write_text(STUDY + '[[extra]]\n"parameters.wall_shear_stress" = 9.0\n'
+                 '"parameters.channel_height" = "20 um"\n')
+    _, scenes = expand(f)
+    assert len(scenes) == 5 and scenes[-1]["data"]["parameters"]["wall_shear_stress"] == 9.0
+    assert len(expand(f, tiny=True)[1]) == 2
+    rows = [{"a": 1.0, "b": "2 um", "motion_regime": "rolling", "rolling_velocity_um_s": 0.25,
+             "error": ""},
+            {"a": 3.0, "b": "2 um", "motion_regime": "detachment", "detachment_time_s": 1.5,
+             "error": ""},
+            {"a": 3.0, "b": "5 um", "error": "SceneError: no t0 equilibrium"}]
+    drawn = plot_states(tmp_path / "states.png", rows, "a", "b", _number)
+    assert [(d["x"], d["y"], d["regime"], d["note"]) for d in drawn] == [
+        (1.0, 2.0, "rolling", "0.25 µm/s"), (3.0, 2.0, "detachment", "t_e 1.5 s"),
+        (3.0, 5.0, "failed", "SceneError")]
+    assert (tmp_path / "states.png").exists()
+
+
 @pytest.mark.parallel
 def test_study_rows_and_failures(tmp_path_factory):
     comm = MPI.COMM_WORLD

@@ -1,0 +1,72 @@
+"""The state diagram of a study: each scene's motion regime at its two swept values.
+
+Every adhesion scene reports ``motion_regime`` (firm adhesion, peeling, rolling, detachment;
+docs/model.md §7.4); a scene that failed is drawn as a failure, its error shortened. The
+points carry the rolling velocity or t_e.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+STYLE = {"firm adhesion": ("s", "C0"), "peeling": ("D", "C1"), "rolling": ("o", "C2"),
+         "detachment": ("^", "C3"), "failed": ("x", "0.3")}
+
+
+def regime_of(row: dict) -> str:
+    """A study row's regime ("failed" for a scene with an error)."""
+    return "failed" if row.get("error") else str(row.get("motion_regime", "failed"))
+
+
+def _note(row: dict) -> str:
+    if row.get("error"):
+        return row["error"].split(":")[0][:24]
+    if row.get("rolling_velocity_um_s") is not None and \
+            math.isfinite(float(row["rolling_velocity_um_s"])):
+        return f"{float(row['rolling_velocity_um_s']):.2g} µm/s"
+    if row.get("detachment_time_s") is not None and \
+            math.isfinite(float(row["detachment_time_s"])):
+        return f"t_e {float(row['detachment_time_s']):.3g} s"
+    if row.get("peeling_time_s") is not None and math.isfinite(float(row["peeling_time_s"])):
+        return f"t_p {float(row['peeling_time_s']):.3g} s"
+    return ""
+
+
+def plot_states(path: Path, rows: list[dict], x: str, y: str, number, logx: bool = False,
+                logy: bool = False, title: str = "") -> list[dict]:
+    """``path``: the regime of every row at (x, y), one marker per regime, annotated.
+
+    ``number(v)``: a swept value as a float (strings with units allowed). Returns the
+    points drawn: [{"x", "y", "regime", "note"}].
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 5))
+    drawn = []
+    for r in rows:
+        a, b = number(r.get(x)), number(r.get(y))
+        if a is None or b is None:
+            continue
+        regime = regime_of(r)
+        marker, colour = STYLE.get(regime, ("*", "k"))
+        label = regime if regime not in {d["regime"] for d in drawn} else None
+        ax.scatter([a], [b], marker=marker, color=colour, s=70, label=label)
+        note = _note(r)
+        ax.annotate(note, (a, b), textcoords="offset points", xytext=(6, 5), fontsize=7)
+        drawn.append({"x": a, "y": b, "regime": regime, "note": note})
+    ax.set_xscale("log" if logx else "linear")
+    ax.set_yscale("log" if logy else "linear")
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, title="regime", title_fontsize=8)
+    if title:
+        ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return drawn
