@@ -56,13 +56,13 @@ def test_contact_edges_across_the_seam_and_eq11_on_a_travelling_front():
     n = 40
     x = np.linspace(-1.0, 1.0, n)  # along the wall, in σ order but the run wraps
     x = np.roll(x, 7)
-    N = np.where(np.abs(x) < 0.5, 1.0 + 0.8 * x, 0.0)  # N grows downstream, linearly
+    ell = 0.07  # an exponential front: N grows downstream as exp(x/ℓ)
+    N = np.where(np.abs(x) < 0.5, np.exp(x / ell), 0.0)
     bonded = N > 0.5
     pc, front, k, towards = motion.contact_edges(x, N, bonded, 0.5)
     assert pc < front and x[k] == x[bonded].min()
-    out = (k - towards) % n  # the unbonded neighbour upstream (N = 0: linear crossing)
-    assert pc == pytest.approx(x[k] + (N[k] - 0.5) / N[k] * (x[out] - x[k]), rel=1e-12)
+    assert pc == pytest.approx(ell * math.log(0.5), rel=1e-12)  # log-linear: exact
     V = 3.7
-    rate = -V * 0.8 * np.ones(n)  # ∂N/∂t = −V ∂N/∂x in the contact
+    rate = -V * N / ell  # ∂N/∂t = −V ∂N/∂x in the contact
     assert motion.peeling_velocity(x, N, rate, k, towards) == pytest.approx(V, rel=1e-12)
     assert motion.contact_edges(x, N, np.zeros(n, dtype=bool), 0.5) is None

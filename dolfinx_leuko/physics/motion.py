@@ -83,17 +83,18 @@ def peeling_velocity(x_wall: np.ndarray, N: np.ndarray, rate: np.ndarray, k: int
                      towards: int) -> float:
     """V_p of eq 11 at the trailing bonded dof k: −(∂N_b/∂t)_kinetics / (∂N_b/∂s).
 
-    s along the wall; ∂N_b/∂s by the difference to the neighbour ``towards`` (±1, into the
-    contact, where N grows), and ``rate`` = K+(N_l − N_b)(N_r − N_b) − K− N_b (eq 7).
-    Positive when the bonds decay and the trailing edge moves downstream. NaN where N_b
-    does not change along the wall.
+    s along the wall; ``rate`` = K+(N_l − N_b)(N_r − N_b) − K− N_b (eq 7). N_b varies
+    exponentially across the front, so both derivatives are taken of ln N_b:
+    V_p = −(rate/N_b) / (∂ ln N_b/∂s), ∂ ln N_b/∂s by the difference to the neighbour
+    ``towards`` (±1, into the contact, where N_b grows): exact for a front N_b(s − V_p t) of
+    exponential profile. Positive when the bonds decay and the trailing edge moves
+    downstream; NaN where N_b does not change along the wall.
     """
     j = (k + towards) % len(N)
     dx = x_wall[j] - x_wall[k]
-    dN = N[j] - N[k]
-    if dx == 0.0 or dN == 0.0:
+    if dx == 0.0 or N[j] <= 0.0 or N[k] <= 0.0 or N[j] == N[k]:
         return float("nan")
-    return float(-rate[k] / (dN / dx))
+    return float(-(rate[k] / N[k]) / (math.log(N[j] / N[k]) / dx))
 
 
 def _at(t: np.ndarray, f: np.ndarray, when: float) -> float:
@@ -159,7 +160,7 @@ def summarise(t, xc, pc, theta, vp, radius: float, t_p: float | None,
         "rotation_tp_end_deg": math.degrees(dth),
         "rolling_fraction": -radius * dth / dx if dx != 0.0 else None,
         "mean_peeling_velocity": v,
-        "paper_displacement_estimate": v * (t1 - t_p) if math.isfinite(v) else None,
+        "paper_displacement_estimate": float(v * (t1 - t_p)) if math.isfinite(v) else None,
         "rolling_velocity": settled_velocity(t, xc, t_p, t1),
     })
     return {k: (None if isinstance(val, float) and not math.isfinite(val) else val)
