@@ -217,8 +217,10 @@ def test_adhesion_serial_equals_parallel():
     _, b = _simulation(MPI.COMM_SELF, 6)
     for ra, rb in zip(a, b):
         assert ra["t_s"] == pytest.approx(rb["t_s"], rel=1e-9)
-        for k in ("edge_density_ratio", "contact_length_um", "shape_ratio", "drag_force_dyn"):
+        for k in ("edge_density_ratio", "contact_length_um", "shape_ratio", "drag_force_dyn",
+                  "centroid_x_um", "trailing_edge_x_um", "leading_edge_x_um"):
             assert ra[k] == pytest.approx(rb[k], rel=1e-6), k
+        assert ra["rotation_deg"] == pytest.approx(rb["rotation_deg"], abs=1e-6)
 
 
 @pytest.mark.parametrize("kinetics", ["explicit", "midpoint"])
@@ -247,8 +249,12 @@ def test_resume_gives_the_same_run(tmp_path, kinetics):
     part = list(csv.DictReader(open(tmp_path / "part" / "history.csv")))
     assert len(full) == len(part) == 11
     for a, b in zip(full, part):
-        for k in ("t_s", "edge_density_ratio", "contact_length_um", "height_um"):
-            assert float(a[k]) == pytest.approx(float(b[k]), rel=1e-8, abs=1e-12), k
+        # (the measured speeds difference against the last record: kept in the checkpoint)
+        for k in ("t_s", "edge_density_ratio", "contact_length_um", "height_um",
+                  "centroid_x_um", "rotation_deg", "centroid_speed_um_s",
+                  "trailing_edge_speed_um_s"):
+            assert float(a[k]) == pytest.approx(float(b[k]), rel=1e-8, abs=1e-12,
+                                                nan_ok=True), k
 
 
 def _peeling_time(tau_w, K_ts=3.96):
