@@ -1,5 +1,6 @@
-"""How the cell moves along the wall: its centroid, its rotation, the edges of its contact and
-the peeling velocity of eq 11 (docs/model.md §7.5).
+"""How the cell moves along the wall (docs/model.md §7.4).
+
+Its centroid, its rotation, the edges of its contact and the peeling velocity of eq 11.
 
 Pure functions of the gathered, σ-sorted membrane and bond profiles (units of R_c, times in
 s); the adhesion scene records them at every step.
@@ -98,7 +99,7 @@ def peeling_velocity(x_wall: np.ndarray, N: np.ndarray, rate: np.ndarray, k: int
 
 
 def _at(t: np.ndarray, f: np.ndarray, when: float) -> float:
-    """f at time ``when`` (linear between records)."""
+    """The value of f at time ``when`` (linear between records)."""
     ok = np.isfinite(f)
     return float(np.interp(when, t[ok], f[ok])) if ok.any() else float("nan")
 

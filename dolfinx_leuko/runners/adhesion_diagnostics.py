@@ -103,7 +103,30 @@ def diagnostics(sim, extra: dict) -> dict:
         "exterior_solves": sim.exterior_solves,
     })
     out.update(_motion(sim, xn[:, 0], Nn, rn, bonded))
+    _check_fine_zone(sim, s[bonded])
     return out
+
+
+def _check_fine_zone(sim, s_bonded: np.ndarray) -> None:
+    """Say once when the bonded contact reaches beyond the fine shell elements.
+
+    They cover the t0 zone and ``mesh.margin`` beyond it, in the material coordinate σ; a
+    contact that travels (after t_p) past them is resolved by the coarse elements from there.
+    """
+    setup = sim.setup
+    if not len(s_bonded) or getattr(sim, "left_fine_zone", False) or not setup.fine_zone:
+        return
+    reach = 0.5 * setup.zone_length + setup.fine_margin
+    if float(np.abs(s_bonded).max()) > reach + 1e-12:
+        sim.left_fine_zone = True
+        if sim.comm.rank == 0:
+            from dolfinx_leuko.log import logger
+
+            logger.info(f"t = {sim.t:.4g} s: the bonded contact reaches beyond the "
+                        "fine shell elements (mesh.margin = "
+                        f"{setup.fine_margin * sim.R * 1e4:.3g} um beyond the t0 contact); "
+                        "there it is resolved by coarser ones (a larger mesh.margin keeps it "
+                        "fine)")
 
 
 def _motion(sim, x_wall, N, rate, bonded) -> dict:
