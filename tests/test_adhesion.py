@@ -249,12 +249,14 @@ def test_resume_gives_the_same_run(tmp_path, kinetics):
     part = list(csv.DictReader(open(tmp_path / "part" / "history.csv")))
     assert len(full) == len(part) == 11
     for a, b in zip(full, part):
-        # (the measured speeds difference against the last record: kept in the checkpoint)
         for k in ("t_s", "edge_density_ratio", "contact_length_um", "height_um",
-                  "centroid_x_um", "rotation_deg", "centroid_speed_um_s",
-                  "trailing_edge_speed_um_s"):
-            assert float(a[k]) == pytest.approx(float(b[k]), rel=1e-8, abs=1e-12,
-                                                nan_ok=True), k
+                  "centroid_x_um", "rotation_deg"):
+            assert float(a[k]) == pytest.approx(float(b[k]), rel=1e-8, abs=1e-12), k
+        # the measured speeds difference against the last record, which the checkpoint
+        # keeps (without it the first speed after the resume is NaN); a difference quotient
+        # of positions equal to 1e-12 µm over ms steps is equal to ~1e-9 µm/s
+        for k in ("centroid_speed_um_s", "trailing_edge_speed_um_s"):
+            assert float(a[k]) == pytest.approx(float(b[k]), abs=1e-8, nan_ok=True), k
 
 
 def _peeling_time(tau_w, K_ts=3.96):
