@@ -165,7 +165,8 @@ def run_study(path: Path, out: Path, overrides: list[str] | None = None,
             from dolfinx_leuko.io.state_diagram import plot_states
 
             plot_states(out / f"plot_{spec.name}.png", rows, spec.x, spec.y[0], _number,
-                        spec.logx, spec.logy, title=study.name or path.stem)
+                        spec.logx, spec.logy, title=study.name or path.stem,
+                        group=spec.group)
         else:
             plot_spec(out, rows, spec)
     failed = [r for r in rows if r["error"]]

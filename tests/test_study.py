@@ -51,10 +51,12 @@ def test_extra_scenes_and_the_state_diagram(tmp_path):
             {"a": 3.0, "b": "2 um", "motion_regime": "detachment", "detachment_time_s": 1.5,
              "error": ""},
             {"a": 3.0, "b": "5 um", "error": "SceneError: no t0 equilibrium"}]
-    drawn = plot_states(tmp_path / "states.png", rows, "a", "b", _number)
-    assert [(d["x"], d["y"], d["regime"], d["note"]) for d in drawn] == [
-        (1.0, 2.0, "rolling", "0.25 µm/s"), (3.0, 2.0, "detachment", "t_e 1.5 s"),
-        (3.0, 5.0, "failed", "SceneError")]
+    rows.append({"a": 1.0, "b": "2 um", "k": 4.4, "motion_regime": "firm adhesion",
+                 "error": ""})
+    drawn = plot_states(tmp_path / "states.png", rows, "a", "b", _number, group="k")
+    assert [(d["x"], d["y"], d["regime"], d["note"], d["group"]) for d in drawn] == [
+        (1.0, 2.0, "rolling", "0.25 µm/s", None), (3.0, 2.0, "detachment", "t_e 1.5 s", None),
+        (3.0, 5.0, "failed", "SceneError", None), (1.0, 2.0, "firm adhesion", "", 4.4)]
     assert (tmp_path / "states.png").exists()
 
 

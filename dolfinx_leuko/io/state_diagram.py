@@ -34,38 +34,48 @@ def _note(row: dict) -> str:
 
 
 def plot_states(path: Path, rows: list[dict], x: str, y: str, number, logx: bool = False,
-                logy: bool = False, title: str = "") -> list[dict]:
+                logy: bool = False, title: str = "", group: str | None = None) -> list[dict]:
     """``path``: the regime of every row at (x, y), one marker per regime, annotated.
 
-    ``number(v)``: a swept value as a float (strings with units allowed). Returns the
-    points drawn: [{"x", "y", "regime", "note"}].
+    ``number(v)``: a swept value as a float (strings with units allowed); ``group``: a key
+    whose values get a panel each (rows without it: the base scene's). Returns the points
+    drawn: [{"x", "y", "regime", "note", "group"}].
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 5))
-    drawn = []
+    panels: dict = {}
     for r in rows:
-        a, b = number(r.get(x)), number(r.get(y))
-        if a is None or b is None:
-            continue
-        regime = regime_of(r)
-        marker, colour = STYLE.get(regime, ("*", "k"))
-        label = regime if regime not in {d["regime"] for d in drawn} else None
-        ax.scatter([a], [b], marker=marker, color=colour, s=70, label=label)
-        note = _note(r)
-        ax.annotate(note, (a, b), textcoords="offset points", xytext=(6, 5), fontsize=7)
-        drawn.append({"x": a, "y": b, "regime": regime, "note": note})
-    ax.set_xscale("log" if logx else "linear")
-    ax.set_yscale("log" if logy else "linear")
-    ax.set_xlabel(x)
-    ax.set_ylabel(y)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, title="regime", title_fontsize=8)
+        panels.setdefault(None if group is None else r.get(group), []).append(r)
+    keys = sorted(panels, key=lambda v: (v is not None, str(v)))
+    fig, axs = plt.subplots(1, len(keys), figsize=(6.5 * len(keys), 5), squeeze=False)
+    drawn = []
+    for ax, key in zip(axs[0], keys):
+        seen = set()
+        for r in panels[key]:
+            a, b = number(r.get(x)), number(r.get(y))
+            if a is None or b is None:
+                continue
+            regime = regime_of(r)
+            marker, colour = STYLE.get(regime, ("*", "k"))
+            ax.scatter([a], [b], marker=marker, color=colour, s=70,
+                       label=None if regime in seen else regime)
+            seen.add(regime)
+            note = _note(r)
+            ax.annotate(note, (a, b), textcoords="offset points", xytext=(6, 5), fontsize=7)
+            drawn.append({"x": a, "y": b, "regime": regime, "note": note, "group": key})
+        ax.set_xscale("log" if logx else "linear")
+        ax.set_yscale("log" if logy else "linear")
+        ax.set_xlabel(x)
+        ax.set_ylabel(y)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, title="regime", title_fontsize=8)
+        if group is not None:
+            ax.set_title("the base scene" if key is None else f"{group} = {key}", fontsize=9)
     if title:
-        ax.set_title(title, fontsize=9)
+        fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
