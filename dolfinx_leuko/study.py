@@ -44,7 +44,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from dolfinx_leuko.log import logger
 from dolfinx_leuko.scene import SceneError, apply_overrides, load_scene_data, read_toml
 
-TEXT_ENTRIES = ("motion_regime",)  # summary entries that are words, kept in study.csv
+TEXT_ENTRIES = ("motion_regime", "stopped")  # summary entries that are words, kept
 PLOTTED = ("drag_force_dyn", "torque_dyn_cm", "peak_cell_shear_ratio",
            "pressure_drop_cell_dyn_cm2", "shape_ratio", "tension_zone_ratio", "bond_tilt_deg",
            "first_rupture_time_s", "peeling_time_s", "contact_length_tp_um",

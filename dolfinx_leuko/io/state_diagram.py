@@ -22,6 +22,8 @@ def regime_of(row: dict) -> str:
 def _note(row: dict) -> str:
     if row.get("error"):
         return row["error"].split(":")[0][:24]
+    if "max_steps" in str(row.get("stopped", "")):
+        return f"steps spent at t = {float(row.get('end_time_s', 'nan')):.2g} s"
     if row.get("rolling_velocity_um_s") is not None and \
             math.isfinite(float(row["rolling_velocity_um_s"])):
         return f"{float(row['rolling_velocity_um_s']):.2g} µm/s"
