@@ -19,19 +19,25 @@ def regime_of(row: dict) -> str:
     return "failed" if row.get("error") else str(row.get("motion_regime", "failed"))
 
 
+def _value(row: dict, key: str) -> float | None:
+    """A row's entry as a finite float, or None (missing, empty as read from a CSV, NaN)."""
+    try:
+        v = float(row.get(key))
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
+
+
 def _note(row: dict) -> str:
     if row.get("error"):
         return row["error"].split(":")[0][:24]
     if "max_steps" in str(row.get("stopped", "")):
-        return f"steps spent at t = {float(row.get('end_time_s', 'nan')):.2g} s"
-    if row.get("rolling_velocity_um_s") is not None and \
-            math.isfinite(float(row["rolling_velocity_um_s"])):
-        return f"{float(row['rolling_velocity_um_s']):.2g} µm/s"
-    if row.get("detachment_time_s") is not None and \
-            math.isfinite(float(row["detachment_time_s"])):
-        return f"t_e {float(row['detachment_time_s']):.3g} s"
-    if row.get("peeling_time_s") is not None and math.isfinite(float(row["peeling_time_s"])):
-        return f"t_p {float(row['peeling_time_s']):.3g} s"
+        return f"steps spent at t = {_value(row, 'end_time_s') or float('nan'):.2g} s"
+    for key, text in (("rolling_velocity_um_s", "{:.2g} µm/s"),
+                      ("detachment_time_s", "t_e {:.3g} s"), ("peeling_time_s", "t_p {:.3g} s")):
+        v = _value(row, key)
+        if v is not None:
+            return text.format(v)
     return ""
 
 
@@ -50,9 +56,10 @@ def plot_states(path: Path, rows: list[dict], x: str, y: str, number, logx: bool
 
     panels: dict = {}
     for r in rows:
-        panels.setdefault(None if group is None else r.get(group), []).append(r)
+        key = None if group is None else r.get(group)
+        panels.setdefault(None if key in (None, "") else key, []).append(r)
     keys = sorted(panels, key=lambda v: (v is not None, str(v)))
-    fig, axs = plt.subplots(1, len(keys), figsize=(6.5 * len(keys), 5), squeeze=False)
+    fig, axs = plt.subplots(1, len(keys), figsize=(8.0 * len(keys), 5), squeeze=False)
     drawn = []
     for ax, key in zip(axs[0], keys):
         seen = set()
@@ -73,7 +80,8 @@ def plot_states(path: Path, rows: list[dict], x: str, y: str, number, logx: bool
         ax.set_xlabel(x)
         ax.set_ylabel(y)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, title="regime", title_fontsize=8)
+        ax.legend(fontsize=8, title="regime", title_fontsize=8, loc="upper left",
+                  bbox_to_anchor=(1.01, 1.0))  # beside the points, never over them
         if group is not None:
             ax.set_title("the base scene" if key is None else f"{group} = {key}", fontsize=9)
     if title:
