@@ -13,6 +13,7 @@ import pytest
 
 from dolfinx_leuko.coupling.interior import RingInterpolation
 from dolfinx_leuko.problems.interior_operator import InteriorOperator
+from dolfinx_leuko.runners.adhesion_diagnostics import wall_contact_length
 from dolfinx_leuko.scene import Scene
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -271,7 +272,7 @@ def _peeling_time(tau_w, K_ts=3.96):
         sim.advance()
         sim.refresh_exterior()
     bonded = A.diagnostics(sim, {})["contact_length_um"]
-    wall = A.wall_contact_length(sim.shell, sim.setup.bond_length) * sim.R * 1e4
+    wall = wall_contact_length(sim.shell, sim.setup.bond_length) * sim.R * 1e4
     sim.coupling.destroy()
     return sim.t_p, bonded, wall
 

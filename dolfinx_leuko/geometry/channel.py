@@ -176,6 +176,11 @@ def build_channel(gmsh, outline: Outline, height: float, sizes: ChannelSizes,
     gmsh.option.setNumber("Mesh.Algorithm", 6)
 
 
+def centre(outline: Outline) -> float:
+    """Where the channel is centred along the wall: the cell's centroid (units of R_c)."""
+    return float(outline.centroid[0])
+
+
 def channel_mesh(outline: Outline, height: float, sizes: ChannelSizes,
                  comm: MPI.Comm = MPI.COMM_WORLD, cache: Path | None = None,
                  x_centre: float | None = None) -> Meshed:
@@ -187,7 +192,7 @@ def channel_mesh(outline: Outline, height: float, sizes: ChannelSizes,
     folder), the .msh file is kept there under a hash of the geometry and the sizes and read
     back next time.
     """
-    xc = float(outline.centroid[0]) if x_centre is None else float(x_centre)
+    xc = centre(outline) if x_centre is None else float(x_centre)
     key = channel_key(outline, height, sizes, xc)
     return to_dolfinx(lambda g: build_channel(g, outline, height, sizes, xc), comm,
                       sizes.order, TAGS, cache=cache, key=f"channel-{key}")

@@ -94,7 +94,8 @@ def plot_all(out: Path, rows: list[dict], snapshots: list, sim,
     drawn["peeling_zone.png"] = _plot_peeling_zone(out / "peeling_zone.png", snapshots,
                                                    sim, times, title)
     if "centroid_x_um" in rows[0]:
-        drawn["motion.png"] = _plot_motion(out / "motion.png", rows, sim.t_p, title)
+        drawn["motion.png"] = _plot_motion(out / "motion.png", rows, sim.t_p, title,
+                                           sim.R * 1e4)
     return drawn
 
 
@@ -109,13 +110,14 @@ def _smooth(t: np.ndarray, f: np.ndarray, window: float) -> np.ndarray:
     return out
 
 
-def _plot_motion(path: Path, rows: list[dict], tp, title: str) -> list[dict]:
+def _plot_motion(path: Path, rows: list[dict], tp, title: str, radius_um: float) -> list[dict]:
     """Positions along the wall and velocities against time; returns one entry a panel.
 
     Positions: the centroid, P_c and the leading edge (where N_b crosses N_bc). Velocities:
     V_p of eq 11 at P_c (0 before t_p), the measured speeds of P_c and of the centroid, and
-    −R_c dθ/dt (the speed of rolling without slip at the measured rotation rate), each
-    averaged over a fiftieth of the run (P_c moves by whole shell elements).
+    −R_c dθ/dt (``radius_um``: the speed of a membrane treadmilling without slip at the
+    measured rotation rate, as the summary's rolling fraction), each averaged over a fiftieth
+    of the run (P_c moves by whole shell elements).
     """
     import matplotlib.pyplot as plt
 
@@ -129,14 +131,13 @@ def _plot_motion(path: Path, rows: list[dict], tp, title: str) -> list[dict]:
     axs[0].set_ylabel("position x along the wall (µm)")
     window = max(t[-1] - t[0], 1e-300) / 50.0
     rate = col("rotation_rate_deg_s")
-    radius = np.array([0.5 * float(r["width_um"]) for r in rows])  # ~ the cell's radius
     for f, lab, c in ((col("peeling_velocity_um_s"), "V_p, eq 11 at P_c", "C1"),
                       (_smooth(t, col("trailing_edge_speed_um_s"), window),
                        "dP_c/dt (measured)", "C3"),
                       (_smooth(t, col("centroid_speed_um_s"), window),
                        "centroid speed (measured)", "C0"),
-                      (_smooth(t, -np.radians(rate) * radius, window),
-                       "−(W_c/2) dθ/dt (rolling)", "C4")):
+                      (_smooth(t, -np.radians(rate) * radius_um, window),
+                       "−R_c dθ/dt (rolling)", "C4")):
         axs[1].plot(t, f, c, label=lab)
     axs[1].set_ylabel("velocity (µm/s)")
     axs[1].set_xlabel("time t (s)")

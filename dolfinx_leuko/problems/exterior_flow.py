@@ -161,7 +161,7 @@ class ExteriorFlow:
         sig = self.stress()
         eps = 1e-7
         # wall, upstream and downstream of the cell: shear σ_xy, pressure −σ_yy
-        xc = outline.centroid[0]  # the channel's centre (channel.channel_mesh)
+        xc = channel.centre(outline)
         xs = np.concatenate([np.linspace(xc - channel.UPSTREAM, outline.start[0], 300),
                              np.linspace(outline.end[0], xc + channel.DOWNSTREAM, 400)])
         pts = np.column_stack([xs, np.full_like(xs, eps)])

@@ -21,29 +21,9 @@
 3. t_p: N_b at the trailing end of the bonded zone reaches N_bc (log-linear interpolation
    in time). The run goes on to t_p + ``after_peeling`` (or ``time.end``), or detachment.
 
-Scene tables (all lengths and times may be strings with units):
-
-- ``[shape] contact_length`` (default ``parameters.initial_contact_length``);
-- ``[mesh] level`` (exterior flow), ``edge`` (shell elements at the contact, 20 nm),
-  ``h_cut`` (0.1 µm), ``margin`` (fine shell elements beyond the contact edges, 1 µm),
-  ``interior_size`` (interior elements, 0.6 µm), ``interior_fine`` (the interior's boundary
-  spacing where the shell is fine, 160 nm), ``interior_tol`` (the interior operator is rebuilt
-  when the membrane has moved by more than this since it was last built, 10 nm; 0: every
-  step);
-- ``[time] end`` (default t_p + ``after_peeling``), ``limit`` (the run stops there at the
-  latest, t_p or not; default none), ``onset_from`` (τ_w0, dyn/cm²; default
-  none: t0 under τ_w), ``after_peeling`` (1 s), ``first_step``
-  (1e-3 s), ``min_step`` (the smallest step the bond kinetics may ask for, 1e-6 s; Newton
-  failures cut below it), ``max_step`` (0.2 s), ``max_change`` (of N_b0 per step, 0.02),
-  ``max_log_change`` (of ln N_b per step where bonds decay, 0.1), ``kinetics`` (the
-  stretch the step's kinetics see: ``explicit``, at its start, or ``midpoint``),
-  ``shape_tol`` (membrane motion per step, 20 nm), ``flow_tol`` (20 nm), ``fields_every``
-  (1 s), ``max_steps``;
-- ``[output] checkpoint_every`` (steps, 10);
-- ``[solver] tol``, ``relax`` (the t0 fixed point), ``rate_law`` (``dembo`` or ``bell``);
-- ``[model]``: the closures (:mod:`dolfinx_leuko.closure`): ``kinetic_load`` (``local``,
-  ``paper_shared``, ``paper_profile``), ``beyond_zone``, ``load_factor``, ``start``
-  (``equilibrium`` or ``circle``).
+Scene tables: ``./leuko params --scene adhesion`` lists every key with its default, unit,
+validated range and meaning (:mod:`dolfinx_leuko.schema`, the one place they are defined);
+the ``[model]`` closures are in :mod:`dolfinx_leuko.closure`.
 """
 
 from __future__ import annotations
@@ -75,7 +55,7 @@ from dolfinx_leuko.log import logger
 from dolfinx_leuko.physics.peeling_zone import centroid_x
 from dolfinx_leuko.problems.bond_state import BondState, KineticsData, crossing_time
 from dolfinx_leuko.problems.interior_operator import InteriorOperator
-from dolfinx_leuko.runners.adhesion_diagnostics import diagnostics, wall_contact_length  # noqa: F401
+from dolfinx_leuko.runners.adhesion_diagnostics import diagnostics, motion_state, restore_motion
 from dolfinx_leuko.runners.equilibrium import solve_equilibrium
 from dolfinx_leuko.scaling import Scaling
 from dolfinx_leuko.scene import Scene, SceneError
@@ -87,8 +67,6 @@ from dolfinx_leuko.stepping import Arrays, Composite, StepController
 # cell is ~1 in these units). The coupled term's large entries (D/Δt) set a round-off floor
 # near 1e-11 that the default 1e-11 would not always reach.
 NEWTON_ATOL = 1e-9
-# what the motion's measured speeds difference against (runners.adhesion_diagnostics._motion)
-MOTION_KEYS = ("t", "xc", "pc", "theta")
 # The circle start: the fraction of the fluid load applied elastically at 0+ to tilt the bonds
 PRELOAD = 1e-3
 
@@ -201,8 +179,7 @@ class Adhesion:
                   N_edge_prev=self.N_edge_prev, flow_fx=self.flow_result.fx,
                   flow_fy=self.flow_result.fy, flow_tz=self.flow_result.tz,
                   dt_previous=None if self._previous is None else self._previous[1],
-                  motion=None if self.motion is None else np.array(
-                      [self.motion[k] for k in MOTION_KEYS]))
+                  motion=motion_state(self))
         if self.comm.rank == 0 and self.interior.msh is not None:
             st.update({f"interior_{k}": v for k, v in self.interior.state().items()})
             st.update(self.coupling.state())
@@ -220,8 +197,7 @@ class Adhesion:
         self.exterior_solves = int(st["exterior_solves"])
         self.t_p = None if st["t_p"] is None else float(st["t_p"])
         self.N_edge_prev = st["N_edge_prev"]
-        m = st.get("motion")
-        self.motion = None if m is None else dict(zip(MOTION_KEYS, map(float, m)))
+        restore_motion(self, st.get("motion"))
         # wⁿ⁻¹ of the midpoint kinetics (a checkpoint of an earlier version has none: the
         # first step after the resume then takes the explicit kinetics)
         dt_prev = st.get("dt_previous")

@@ -21,7 +21,7 @@ from dolfinx_leuko.physics.peeling_zone import contact_run, peeling_zone
 from dolfinx_leuko.scaling import Scaling
 
 
-def wall_contact_length(shell, bond_length: float) -> float:
+def wall_contact_length(shell, bond_length: float, xs: np.ndarray | None = None) -> float:
     """The length of the membrane touching the wall, bonded or not (units of R_c).
 
     L_w = ∮ φ(y) |dx| with φ = 1 below the bond length L_b, 0 above 2 L_b and a smooth
@@ -29,7 +29,7 @@ def wall_contact_length(shell, bond_length: float) -> float:
     membrane onto the wall's repulsion (bonded or not yet bonded). Being a weighted integral over
     the shape, it varies smoothly with the shape (and with the parameters, for fitting).
     """
-    xs = shell.shape_everywhere()
+    xs = shell.shape_everywhere() if xs is None else xs  # (σ, x, y) on every rank
     x, y = xs[:, 1], xs[:, 2]
     dx = np.abs(np.roll(x, -1) - x)
     ym = 0.5 * (y + np.roll(y, -1))
@@ -54,6 +54,7 @@ def diagnostics(sim, extra: dict) -> dict:
                                                xi[:n], vec[:n], x[:n], rate[:n], merge="max")
     bonded = contact_run(s, Nn > bonds.N_c)
     out = {"t_s": sim.t, "dt_s": extra.get("dt", 0.0)}
+    xs = shell.shape_everywhere()  # (collective) once for the whole record
     if bonded.any():
         xb = xn[bonded]
         lc = float(xb[:, 0].max() - xb[:, 0].min())
@@ -74,7 +75,8 @@ def diagnostics(sim, extra: dict) -> dict:
     fr = sim.flow_result
     out.update({
         "contact_length_um": lc * R * 1e4,
-        "wall_contact_length_um": wall_contact_length(shell, sim.setup.bond_length) * R * 1e4,
+        "wall_contact_length_um": wall_contact_length(shell, sim.setup.bond_length, xs)
+        * R * 1e4,
         "height_um": d["height"] * R * 1e4,
         "width_um": d["width"] * R * 1e4, "shape_ratio": d["height"] / d["width"],
         "tension_zone_um": delta * R * 1e4,
@@ -102,7 +104,7 @@ def diagnostics(sim, extra: dict) -> dict:
         "interior_quality": extra.get("quality", float("nan")),
         "exterior_solves": sim.exterior_solves,
     })
-    out.update(_motion(sim, xn[:, 0], Nn, rn, bonded))
+    out.update(_motion(sim, xs, xn[:, 0], Nn, rn, bonded))
     _check_fine_zone(sim, s[bonded])
     return out
 
@@ -129,7 +131,21 @@ def _check_fine_zone(sim, s_bonded: np.ndarray) -> None:
                         "fine)")
 
 
-def _motion(sim, x_wall, N, rate, bonded) -> dict:
+# what the measured speeds difference against: the last record's (kept in the checkpoint)
+MOTION_KEYS = ("t", "xc", "pc", "theta")
+
+
+def motion_state(sim) -> np.ndarray | None:
+    """``sim.motion`` as an array for a checkpoint (None before the first record)."""
+    return None if sim.motion is None else np.array([sim.motion[k] for k in MOTION_KEYS])
+
+
+def restore_motion(sim, values) -> None:
+    """Put back :func:`motion_state` (None: the next record has no speeds)."""
+    sim.motion = None if values is None else dict(zip(MOTION_KEYS, map(float, values)))
+
+
+def _motion(sim, xs, x_wall, N, rate, bonded) -> dict:
     """The cell's motion (:mod:`dolfinx_leuko.physics.motion`; µm, µm/s, degrees).
 
     The centroid, P_c and the leading edge (where N_b crosses N_bc), the rotation of the
@@ -137,7 +153,6 @@ def _motion(sim, x_wall, N, rate, bonded) -> dict:
     P_c since the last record (``sim.motion``, kept in the checkpoint).
     """
     um = sim.R * 1e4
-    xs = sim.shell.shape_everywhere()
     xc, yc = motion.centroid(xs[:, 1], xs[:, 2])
     prev = sim.motion
     X = position(xs[:, 0])  # the material points on the reference circle
