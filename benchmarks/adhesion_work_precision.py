@@ -75,11 +75,13 @@ def old_tree(spec: str, out: Path) -> Path:
     return tree
 
 
-def run_once(tree: Path, sets: list[str], out: Path) -> dict:
-    """One run of the default scene by the code in ``tree``; its summary and CPU time."""
+def run_once(tree: Path, sets: list[str], out: Path, scene: Path | None = None,
+             quantities: dict[str, str] = QUANTITIES) -> dict:
+    """One run by the code in ``tree``, of ``scene`` or of the default scene to t_p; the
+    ``quantities`` of its summary (row key: summary key) and its CPU time."""
     out.mkdir(parents=True, exist_ok=True)
-    cmd = [sys.executable, "-m", "dolfinx_leuko", "run", "--out", str(out),
-           "--set", "time.after_peeling=0 s"]
+    cmd = [sys.executable, "-m", "dolfinx_leuko", "run", "--out", str(out)]
+    cmd += [str(scene)] if scene is not None else ["--set", "time.after_peeling=0 s"]
     for s in sets:
         cmd += ["--set", s]
     env = child_env()
@@ -97,7 +99,7 @@ def run_once(tree: Path, sets: list[str], out: Path) -> dict:
     except (OSError, ValueError) as e:
         row["stopped"] = f"no summary ({e})"
         return row
-    row.update({k: s.get(v) for k, v in QUANTITIES.items()}, steps=s.get("steps"),
+    row.update({k: s.get(v) for k, v in quantities.items()}, steps=s.get("steps"),
                stopped=s.get("stopped"))
     return row
 

@@ -31,8 +31,9 @@ class Scene(BaseModel):
     """The structure of a scene file; the tables beyond ``parameters`` belong to the kind.
 
     ``[parameters]`` (docs/model.md §1), ``[shape]`` (the cell's shape), ``[mesh]`` (resolution:
-    ``level`` ...), ``[load]`` (prescribed loads), ``[solver]``, ``[time]``, ``[output]``,
-    ``[model]`` (the modelling closures: the paper's or this code's, see docs/model.md).
+    ``level`` ...), ``[load]`` (prescribed loads), ``[wall]`` (the ligands on the wall),
+    ``[solver]``, ``[time]``, ``[output]``, ``[model]`` (the modelling closures: the paper's or
+    this code's, see docs/model.md).
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -44,6 +45,7 @@ class Scene(BaseModel):
     shape: dict[str, Any] = Field(default_factory=dict)
     mesh: dict[str, Any] = Field(default_factory=dict)
     load: dict[str, Any] = Field(default_factory=dict)
+    wall: dict[str, Any] = Field(default_factory=dict)
     solver: dict[str, Any] = Field(default_factory=dict)
     time: dict[str, Any] = Field(default_factory=dict)
     output: dict[str, Any] = Field(default_factory=dict)

@@ -198,8 +198,9 @@ def shared(dotted: str, **default) -> Key:
 class Check:
     """A condition on a resolved value beyond its range, for the kinds that list it.
 
-    ``ok(value, p)``: whether ``value`` (CGS) is acceptable with the parameters ``p``;
-    ``why(value, p)``: what is wrong, after ``dotted = value unit``.
+    ``ok(value, p, values)``: whether ``value`` (CGS) is acceptable with the parameters ``p``
+    and the kind's other resolved ``values`` (by key name); ``why(value, p, values)``: what is
+    wrong, after ``dotted = value unit``.
     """
 
     dotted: str
@@ -210,17 +211,23 @@ class Check:
 # the bonded scenes (equilibrium, adhesion) wet the outline above h_cut only: the bonded
 # membrane, near y = L_b, must stay below it (docs/model.md §2.2)
 BONDED_H_CUT = Check(
-    "mesh.h_cut", lambda v, p: v >= 2.0 * p.bond_length * (1.0 - 1e-12),
-    lambda v, p: f"is below 2 L_b = {2.0 * p.bond_length:g} cm (parameters.bond_length): the "
+    "mesh.h_cut", lambda v, p, _: v >= 2.0 * p.bond_length * (1.0 - 1e-12),
+    lambda v, p, _: f"is below 2 L_b = {2.0 * p.bond_length:g} cm (parameters.bond_length): the "
                  f"bonded membrane (near y = L_b) would be wetted (docs/model.md §2.2)")
+
+# the t0 bonds (at N_b0 over the contact) must stand on ligands
+LIGANDS_UNDER_CONTACT = Check(
+    "wall.ligand_end", lambda v, p, k: v >= 0.5 * k["contact_length"] * (1.0 - 1e-12),
+    lambda v, p, k: f"is inside the t0 contact: it must be at least its leading edge, "
+                    f"shape.contact_length / 2 = {0.5 * k['contact_length']:g} cm")
 
 
 @dataclass(frozen=True)
 class Kind:
     """A scene kind: the module that runs it and the keys of its tables.
 
-    ``keys``: in the order the errors list them (by table: shape, load, mesh, time, solver,
-    output); ``model``: whether it reads the ``[model]`` table (the closures).
+    ``keys``: in the order the errors list them (by table: shape, load, wall, mesh, time,
+    solver, output); ``model``: whether it reads the ``[model]`` table (the closures).
     """
 
     name: str
@@ -241,7 +248,7 @@ class Kind:
 
 
 def _kind_keys(*keys: Key) -> tuple[Key, ...]:
-    order = ("shape", "load", "mesh", "time", "solver", "output")
+    order = ("shape", "load", "wall", "mesh", "time", "solver", "output")
     names = [k.name for k in keys]
     assert len(set(names)) == len(names), names
     return tuple(sorted(keys, key=lambda k: order.index(k.table)))
@@ -283,6 +290,11 @@ _KINDS = [
     Kind("adhesion", "dolfinx_leuko.runners.adhesion",
          "from the t0 equilibrium through t_p into peeling", _kind_keys(
              *_bonded_zone(level=0),
+             Key("wall", "ligand_end", "quantity",
+                 "downstream end of the ligand-coated wall, x from the middle of the t0 "
+                 "contact; no bond forms beyond it (absent: ligands along the whole wall); "
+                 "at least the t0 contact's leading edge, shape.contact_length / 2",
+                 unit="cm", low=0.0, high=1.0),
              Key("mesh", "interior_size", "quantity", "interior (cytoplasm) element size",
                  unit="cm", default="0.6 um", low=_of_radius(0.02), high=_of_radius(0.5)),
              Key("mesh", "interior_fine", "quantity",
@@ -330,7 +342,7 @@ _KINDS = [
              shared("solver.rate_law"),
              Key("output", "checkpoint_every", "int", "a checkpoint every this many steps",
                  default=10, low=1)),
-         model=True, checks=(BONDED_H_CUT,)),
+         model=True, checks=(BONDED_H_CUT, LIGANDS_UNDER_CONTACT)),
     Kind("peel", "dolfinx_leuko.runners.peel",
          "no flow: the adhered ring pulled off the wall", _kind_keys(
              shared("shape.contact_length"),
@@ -407,8 +419,8 @@ def resolve(scene):
     if kind is None:
         raise SceneError(f"scene kind '{scene.kind}' is not available in this version "
                          f"(available: {', '.join(KINDS)})")
-    given = {t: dict(getattr(scene, t) or {}) for t in ("shape", "load", "mesh", "time",
-                                                        "solver", "output")}
+    given = {t: dict(getattr(scene, t) or {}) for t in ("shape", "load", "wall", "mesh",
+                                                        "time", "solver", "output")}
     # a key of the kind written in another table than its own
     for table, values in given.items():
         for name in values:
@@ -436,9 +448,10 @@ def resolve(scene):
     for check in kind.checks:
         key = next(k for k in kind.keys if k.dotted == check.dotted)
         value = values[key.name]
-        if value is not None and not check.ok(value, p):
+        if value is not None and not check.ok(value, p, values):
             unit = f" {key.unit}" if key.unit else ""
-            _raise(scene, f"{key.dotted} = {value:g}{unit} {check.why(value, p)}", key.dotted)
+            _raise(scene, f"{key.dotted} = {value:g}{unit} {check.why(value, p, values)}",
+                   key.dotted)
     if kind.model:
         from dolfinx_leuko.closure import ModelOptions
 

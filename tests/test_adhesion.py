@@ -106,12 +106,12 @@ def test_ring_interpolation_is_p2():
     assert np.allclose(w.sum(axis=1), 1.0)
 
 
-def _simulation(comm, steps, **time_table):
+def _simulation(comm, steps, wall=None, **time_table):
     from dolfinx_leuko.runners import adhesion as A
 
     sc = Scene(kind="adhesion", name="t", parameters={"wall_shear_stress": 6.0},
                shape={"contact_length": "1.5 um"}, mesh={"edge": "40 nm", "margin": "0.3 um"},
-               time={"first_step": "0.01 s", **time_table})
+               wall=wall or {}, time={"first_step": "0.01 s", **time_table})
     sim = A.Adhesion(comm, sc.physical(), sc.resolved())
     rows = []
     for _ in range(steps):
@@ -208,6 +208,28 @@ def test_balance_laws_on_every_step():
     assert all(b < a for a, b in zip(edge, edge[1:]))
     assert rows[-1]["contact_length_um"] > 1.1 * rows[0]["contact_length_um"]
     sim.coupling.destroy()
+
+
+def test_no_bond_forms_beyond_the_ligands():
+    """The wall coated up to x = 0.8 µm (``wall.ligand_end``, 50 nm beyond the t0 contact):
+    no bond forms at a membrane point whose anchor is beyond it, so the leading edge stays
+    within one shell element (40 nm) of the end, while on the wall coated everywhere it runs
+    on past it; upstream, the trailing edge hardly feels the end."""
+    end, edge = 0.8, 0.04  # µm
+    runs = {}
+    for wall in ({}, {"ligand_end": f"{end} um"}):
+        sim, rows = _simulation(MPI.COMM_SELF, 12, wall=wall)
+        a = sim.bonds.anchor.x.array.reshape(-1, 2)[:, 0] * sim.R * 1e4
+        runs[bool(wall)] = (rows, a, sim.bonds.N.x.array.copy())
+        sim.coupling.destroy()
+        sim.shell.destroy()
+        sim.flow.flow.destroy()
+    (free, _, _), (ended, anchor, N) = runs[False], runs[True]
+    assert max(r["leading_edge_x_um"] for r in free) > end + 2 * edge
+    assert all(r["leading_edge_x_um"] <= end + edge for r in ended)
+    assert np.all(N[anchor > end + edge] == 0.0) and np.any(N[anchor > end - edge] > 0.0)
+    assert ended[-1]["trailing_edge_x_um"] == pytest.approx(free[-1]["trailing_edge_x_um"],
+                                                            abs=1e-3)
 
 
 @pytest.mark.parallel

@@ -6,7 +6,8 @@ term), in units of R_c⁻² inside the shell (``density_scale`` converts to cm�
 its ligand anchor on the wall. Between mechanical solves the density is advanced by the exact
 Riccati step of :mod:`dolfinx_leuko.physics.kinetics` with the rates at the current stretch
 (operator splitting; no gap switch inside Newton). New bonds form only where the membrane is
-within reach of the wall (|ξ| below ``reach``); bonds break everywhere.
+within reach of the wall (|ξ| below ``reach``) and over the ligand-coated wall (anchor x up to
+``ligand_end``; by default the whole wall); bonds break everywhere.
 
 The trailing edge P_c is where N_b falls to N_bc on the upstream side of the bonded zone;
 its Lagrangian speed is computed two ways: eq 11 (V_p = −(∂N/∂t)/(∂N/∂σ) at P_c) and the
@@ -56,15 +57,18 @@ class BondState:
         length_scale: R_c (cm), to convert stretches to cm and densities to cm⁻².
         rest_length: L_b / R_c.
         reach: formation allowed where |ξ| < reach (units of R_c).
+        ligand_end: formation allowed where the anchor's x is at most this (units of R_c):
+            the downstream end of the ligand-coated wall (``wall.ligand_end``).
     """
 
     def __init__(self, shell: Shell, data: KineticsData, length_scale: float,
-                 rest_length: float, reach: float):
+                 rest_length: float, reach: float, ligand_end: float = math.inf):
         self.shell = shell
         self.data = data
         self.R = length_scale
         self.L_b = rest_length
         self.reach = reach
+        self.ligand_end = ligand_end
         self.N = shell.fields["bond_density"]
         self.anchor = shell.fields["anchor"]
         V = self.N.function_space
@@ -90,12 +94,16 @@ class BondState:
         """K+ (units R_c²/s, zero where out of reach) and K− (1/s) at stretch ξ (R_c).
 
         The rates are taken at the stretch of the closure (``kinetic_load``, the true ξ by
-        default); formation is allowed where the true |ξ| is below the reach.
+        default); formation is allowed where the true |ξ| is below the reach and the anchor
+        (under the membrane where there are no bonds) is on the ligands, x ≤ ``ligand_end``.
         """
         xk = xi if self.kinetic_load is None else self.kinetic_load.stretch(self, xi)
         xi_cm = xk * self.R
         kp = self.data.law.on_rate(xi_cm) / self.R**2
-        kp = np.where(np.abs(xi) < self.reach, kp, 0.0)
+        forms = np.abs(xi) < self.reach
+        if math.isfinite(self.ligand_end):
+            forms &= self.anchor.x.array.reshape(-1, 2)[:, 0] <= self.ligand_end
+        kp = np.where(forms, kp, 0.0)
         return kp, self.data.law.off_rate(xi_cm)
 
     def densities(self) -> tuple[float, float]:
@@ -138,6 +146,12 @@ class BondState:
         lim = np.where(r < 0, np.minimum(lim, rel), lim)
         local = float(lim.min()) if lim.size else dt
         return min(dt, self.shell.comm.allreduce(local, op=MPI.MIN))
+
+    def max_density(self) -> float:
+        """The largest N_b on the ring (units of R_c⁻², every rank)."""
+        n = self.N.function_space.dofmap.index_map.size_local
+        local = float(self.N.x.array[:n].max()) if n else 0.0
+        return self.shell.comm.allreduce(local, op=MPI.MAX)
 
     # -- the edge ------------------------------------------------------------------------
     def profile(self) -> tuple[np.ndarray, np.ndarray]:

@@ -108,7 +108,9 @@ class Adhesion:
         self.stress_ratio = eq["stress_ratio"]
         self.data = KineticsData.from_parameters(p, cfg.rate_law)
         self.bonds = BondState(self.shell, self.data, R, self.setup.bond_length,
-                               reach=self.setup.bond_length)
+                               reach=self.setup.bond_length,
+                               ligand_end=math.inf if cfg.ligand_end is None
+                               else cfg.ligand_end / R)
         # the load the kinetics see (also used for the balance angle of every closure)
         self.kinetic_load = KineticLoad(self.model, p.bond_stiffness, self.w, R)
         if not self.model.is_default:
@@ -561,6 +563,7 @@ def _time_loop(sim: Adhesion, cfg, writer, progress, stop) -> str:
             if sim.t_p is None and cfg.end is None:
                 return f"t_p not reached by time.limit = {cfg.limit:g} s"
             return ""
+        n_before = sim.bonds.max_density()
         info = sim.advance()
         c = time.perf_counter()
         diag = diagnostics(sim, info)
@@ -575,7 +578,10 @@ def _time_loop(sim: Adhesion, cfg, writer, progress, stop) -> str:
         sim.timing["output"] += time.perf_counter() - c
         progress.update(sim, info["dt"], diag["contact_length_um"])
         if diag["contact_length_um"] <= 0.0:
-            sim.detached = sim.t
+            # t_e: the last bond falls through N_bc within the step (log-linear in time)
+            te = crossing_time(sim.t, info["dt"], n_before, sim.bonds.max_density(),
+                               sim.bonds.N_c)
+            sim.detached = sim.t if te is None else te
             return ""
         if stop.requested(sim.comm):
             sim.interrupted = stop.name
