@@ -337,6 +337,10 @@ _KINDS = [
                  unit="s", default="1 s", low=1e-6, high=1e5),
              Key("time", "max_steps", "int", "the run stops after this many steps",
                  default=5000, low=1),
+             Key("time", "detach_stretch", "number",
+                 "a step without equilibrium is the cell coming off (t_e) when a bond at N_bc "
+                 "or more is stretched beyond this (units of L_b); otherwise the run fails",
+                 default=1.0, low=0.0, high=math.inf, low_open=True),
              shared("solver.tol", default=1e-8),
              shared("solver.relax", default=0.7),
              shared("solver.rate_law"),

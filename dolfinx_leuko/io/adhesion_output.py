@@ -317,7 +317,8 @@ SNAPSHOTS = Path("checkpoint") / "snapshots"
 def motion_summary(rows: list[dict], sim) -> dict:
     """The motion after t_p (docs/model.md §7.5; µm, µm/s, degrees) and the regime.
 
-    ``motion_regime``: ``detachment`` (t_e: no bond left at N_bc), ``firm adhesion`` (t_p not
+    ``motion_regime``: ``detachment`` (t_e: no bond left at N_bc, or the bonds left ran away;
+    ``detachment_criterion`` says which), ``firm adhesion`` (t_p not
     reached), ``rolling`` (the centroid's velocity settled after t_p) or ``peeling`` (t_p
     reached, neither).
     """
@@ -337,6 +338,7 @@ def motion_summary(rows: list[dict], sim) -> dict:
     return {
         "motion_regime": regime,
         "detachment_reason": why,  # why detachment_time_s is null (None when it is not)
+        "detachment_criterion": sim.detachment_criterion,  # how t_e was found
         "displacement_tp_te_um": m["displacement_tp_te"],
         "displacement_tp_end_um": m["displacement_tp_end"],
         "trailing_edge_displacement_tp_end_um": m["trailing_edge_displacement_tp_end"],

@@ -153,6 +153,17 @@ class BondState:
         local = float(self.N.x.array[:n].max()) if n else 0.0
         return self.shell.comm.allreduce(local, op=MPI.MAX)
 
+    def max_bonded_stretch(self) -> float:
+        """The largest stretch ξ of a bond dof with N_b ≥ N_bc (units of R_c, every rank).
+
+        −inf without one.
+        """
+        n = self.N.function_space.dofmap.index_map.size_local
+        xi, _ = self.stretch()
+        held = self.N.x.array[:n] >= self.N_c
+        local = float(xi[:n][held].max()) if held.any() else -math.inf
+        return self.shell.comm.allreduce(local, op=MPI.MAX)
+
     # -- the edge ------------------------------------------------------------------------
     def profile(self) -> tuple[np.ndarray, np.ndarray]:
         """(σ, N_b) of all bond dofs, sorted, every rank.

@@ -137,7 +137,8 @@ class Adhesion:
         # time.end, or t_p + after_peeling once known; never beyond time.limit
         self.end: float | None = cfg.end if cfg.end is not None else cfg.limit
         self.end_from_tp = False
-        self.detached = None
+        self.detached = None  # t_e
+        self.detachment_criterion: str | None = None  # how t_e was found
         self.interrupted: str | None = None  # the signal that stopped the run
         self.N_edge_prev = None
         self.motion: dict | None = None  # the last record's positions (diagnostics._motion)
@@ -220,6 +221,15 @@ class Adhesion:
             self.coupling.restore(st)
 
     # -- one step ---------------------------------------------------------------------------
+    def runaway(self) -> bool:
+        """Whether a bond at N_bc or more is stretched beyond ``time.detach_stretch`` L_b.
+
+        Its K− is then e^{(K_s − K_ts) ξ²/2k_BT} K−0 ≈ 1e5 K−0 or more (Table 1), and the
+        last bonds break within milliseconds (the finite-time runaway of a shrinking
+        contact).
+        """
+        return self.bonds.max_bonded_stretch() >= self.cfg.detach_stretch * self.bonds.L_b
+
     def edge_density(self) -> float:
         """N_b at the trailing end of the t0 bonded zone (units R_c⁻²)."""
         s, N = self.bonds.profile()
@@ -564,7 +574,20 @@ def _time_loop(sim: Adhesion, cfg, writer, progress, stop) -> str:
                 return f"t_p not reached by time.limit = {cfg.limit:g} s"
             return ""
         n_before = sim.bonds.max_density()
-        info = sim.advance()
+        try:
+            info = sim.advance()
+        except SolverError as err:
+            if not sim.runaway():
+                raise
+            # no equilibrium with the bonds left in the runaway: they go within ms, and
+            # the cell with them (t_e: the last equilibrium)
+            sim.detached, sim.detachment_criterion = sim.t, (
+                f"bond runaway: no equilibrium after t = {sim.t:.6g} s with a bond at N_bc "
+                f"or more stretched beyond {cfg.detach_stretch:g} L_b")
+            if sim.comm.rank == 0:
+                logger.info(f"the cell comes off the wall at t_e = {sim.t:.6g} s: "
+                            f"{sim.detachment_criterion} ({str(err)[:200]})")
+            return ""
         c = time.perf_counter()
         diag = diagnostics(sim, info)
         sim.timing["diagnostics"] += time.perf_counter() - c
@@ -582,6 +605,7 @@ def _time_loop(sim: Adhesion, cfg, writer, progress, stop) -> str:
             te = crossing_time(sim.t, info["dt"], n_before, sim.bonds.max_density(),
                                sim.bonds.N_c)
             sim.detached = sim.t if te is None else te
+            sim.detachment_criterion = "the last bond fell through N_bc"
             return ""
         if stop.requested(sim.comm):
             sim.interrupted = stop.name
