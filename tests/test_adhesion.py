@@ -232,6 +232,45 @@ def test_no_bond_forms_beyond_the_ligands():
                                                             abs=1e-3)
 
 
+def test_a_cell_rolls_off_the_end_of_the_ligands(tmp_path):
+    """A 0.6 µm t0 contact on a wall whose ligands end 0.35 µm downstream of its middle: the
+    leading edge cannot pass the end, the trailing bonds break after t_p, and the cell comes
+    off (t_e) once the trailing edge has reached the end; the balance laws hold to the last
+    step, through the final runaway of the bonds left."""
+    if MPI.COMM_WORLD.size > 1:
+        pytest.skip("serial")
+    import csv
+    import json
+
+    end, edge = 0.35, 0.04  # µm
+    scene = tmp_path / "s.toml"
+    scene.write_text('kind = "adhesion"\nname = "off"\n[parameters]\n'
+                     'initial_contact_length = "0.6 um"\n'
+                     f'[wall]\nligand_end = "{end} um"\n'
+                     f'[mesh]\nedge = "{1e3 * edge:g} nm"\nmargin = "0.6 um"\n'
+                     '[time]\nend = "10 s"\nfirst_step = "0.01 s"\nmax_log_change = 0.3\n'
+                     'max_steps = 800\n')
+    r = subprocess.run([sys.executable, "-m", "dolfinx_leuko", "run", str(scene), "--out",
+                        "out", "-q"], capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr[-2000:]
+    s = json.loads((tmp_path / "out" / "summary.json").read_text())
+    rows = list(csv.DictReader(open(tmp_path / "out" / "history.csv")))
+    col = {k: np.array([float(x[k]) for x in rows]) for k in rows[0]}
+    assert s["motion_regime"] == "detachment" and not s["stopped"]
+    t_p, t_e = s["peeling_time_s"], s["detachment_time_s"]
+    assert 0.0 < t_p < t_e <= col["t_s"][-1] and col["contact_length_um"][-1] == 0.0
+    assert np.all(col["contact_length_um"][:-1] > 0.0)
+    assert col["leading_edge_x_um"].max() <= end + edge
+    # the trailing edge ends at the end of the ligands: the contact shrank to nothing there
+    assert abs(col["trailing_edge_x_um"][-1] - end) < edge
+    # the centroid travelled with the contact, rolling (the displacement of P_c from t_p)
+    moved = s["trailing_edge_displacement_tp_end_um"]
+    assert moved == pytest.approx(end - np.interp(t_p, col["t_s"], col["trailing_edge_x_um"]),
+                                  abs=edge)
+    assert 0.8 < s["rolling_fraction"] < 1.2
+    assert col["force_balance_residual"].max() < 1e-8 and col["area_error"].max() < 1e-12
+
+
 @pytest.mark.parallel
 def test_adhesion_serial_equals_parallel():
     if MPI.COMM_WORLD.size == 1:
