@@ -14,12 +14,16 @@ import numpy as np
 COLOURS = ("C0", "C1", "C3", "k")
 
 
-def _times(rows, tp):
-    """t0, t_p/2, t_p and the end (or t0, mid, end without t_p)."""
+def _times(rows, tp, detached=None):
+    """t0, t_p/2, t_p and the end (or t0, mid, end without t_p).
+
+    The end is labelled t_e if the cell came off.
+    """
     t_end = rows[-1]["t_s"]
+    end = "end" if detached is None else "t_e"
     if tp is None:
-        return [("t0", 0.0), ("mid", 0.5 * t_end), ("end", t_end)]
-    return [("t0", 0.0), ("t_p/2", 0.5 * tp), ("t_p", tp), ("end", t_end)]
+        return [("t0", 0.0), ("mid", 0.5 * t_end), (end, t_end)]
+    return [("t0", 0.0), ("t_p/2", 0.5 * tp), ("t_p", tp), (end, t_end)]
 
 
 def _nearest(snapshots, t):
@@ -88,7 +92,7 @@ def plot_all(out: Path, rows: list[dict], snapshots: list, sim,
     if not rows or not snapshots:
         return drawn
     title = title or title_of(sim)
-    times = _times(rows, sim.t_p)
+    times = _times(rows, sim.t_p, sim.detached)
     drawn["shapes.png"] = _plot_shapes(out / "shapes.png", snapshots, sim, times, title)
     drawn["history.png"] = _plot_history(out / "history.png", rows, sim.t_p, title)
     drawn["peeling_zone.png"] = _plot_peeling_zone(out / "peeling_zone.png", snapshots,
@@ -131,6 +135,7 @@ def _plot_motion(path: Path, rows: list[dict], tp, title: str, radius_um: float)
     axs[0].set_ylabel("position x along the wall (µm)")
     window = max(t[-1] - t[0], 1e-300) / 50.0
     rate = col("rotation_rate_deg_s")
+    curves = []
     for f, lab, c in ((col("peeling_velocity_um_s"), "V_p, eq 11 at P_c", "C1"),
                       (_smooth(t, col("trailing_edge_speed_um_s"), window),
                        "dP_c/dt (measured)", "C3"),
@@ -139,6 +144,8 @@ def _plot_motion(path: Path, rows: list[dict], tp, title: str, radius_um: float)
                       (_smooth(t, -np.radians(rate) * radius_um, window),
                        "−R_c dθ/dt (rolling)", "C4")):
         axs[1].plot(t, f, c, label=lab)
+        curves.append(f)
+    _clip_runaway(axs[1], t, curves)
     axs[1].set_ylabel("velocity (µm/s)")
     axs[1].set_xlabel("time t (s)")
     drawn = []
@@ -152,6 +159,28 @@ def _plot_motion(path: Path, rows: list[dict], tp, title: str, radius_um: float)
     fig.suptitle(title, fontsize=10)
     _save(fig, path)
     return drawn
+
+
+def _clip_runaway(ax, t: np.ndarray, curves: list[np.ndarray]) -> None:
+    """Velocity limits from the first 98 % of the run, a note giving the peak beyond.
+
+    The last bonds' runaway before t_e (speeds of mm/s over microseconds) would flatten the
+    rest of the curves.
+    """
+    early = t <= t[0] + 0.98 * (t[-1] - t[0])
+    vals = np.concatenate([f[early] for f in curves])
+    every = np.concatenate(curves)
+    vals, every = vals[np.isfinite(vals)], every[np.isfinite(every)]
+    if not vals.size or not every.size:
+        return
+    lo, hi = float(vals.min()), float(vals.max())
+    if every.min() >= lo and every.max() <= hi:
+        return
+    pad = 0.15 * max(hi - lo, 1e-12)
+    ax.set_ylim(lo - pad, hi + pad)
+    peak = float(every[np.argmax(np.abs(every))])
+    ax.text(0.99, 0.02, f"off scale at the end: up to {peak:.3g} µm/s", transform=ax.transAxes,
+            ha="right", va="bottom", fontsize=7, color="0.3")
 
 
 def _plot_shapes(path: Path, snapshots: list, sim, times, title: str) -> list[dict]:
