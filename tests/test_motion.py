@@ -66,3 +66,23 @@ def test_contact_edges_across_the_seam_and_eq11_on_a_travelling_front():
     rate = -V * N / ell  # ∂N/∂t = −V ∂N/∂x in the contact
     assert motion.peeling_velocity(x, N, rate, k, towards) == pytest.approx(V, rel=1e-12)
     assert motion.contact_edges(x, N, np.zeros(n, dtype=bool), 0.5) is None
+
+
+def test_summary_of_a_cell_rolling_then_coming_off():
+    """A cell rolling without slip at V from t_p to t_e: the displacement V (t_e − t_p), the
+    rolling fraction 1, the mean of eq 11's V_p equal to V and the paper's estimate equal to
+    the displacement, although V_p diverges in the last bonds' runaway just before t_e (left
+    out of the mean)."""
+    V, R, t_p, t_e = 0.2, 4.0, 0.5, 6.0
+    t = np.concatenate([np.linspace(0.0, t_e - 0.01, 600), np.linspace(t_e - 0.01, t_e, 200)])
+    t = np.unique(t)
+    x = V * np.clip(t - t_p, 0.0, None)
+    vp = np.where(t >= t_p, V, 0.0)
+    vp[t > t_e - 0.005] = 5e5  # the runaway: ∂ ln N/∂x → 0 between the last bonded dofs
+    m = motion.summarise(t, 2.0 + x, x - 1.0, -x / R, vp, R, t_p, t_e)
+    assert m["displacement_tp_te"] == pytest.approx(V * (t_e - t_p), rel=1e-9)
+    assert m["rolling_fraction"] == pytest.approx(1.0, rel=1e-9)
+    assert m["mean_peeling_velocity"] == pytest.approx(V, rel=1e-9)
+    assert m["paper_displacement_estimate"] == pytest.approx(V * (t_e - t_p), rel=1e-9)
+    # rolling at a steady V, it would also be settled
+    assert m["rolling_velocity"] == pytest.approx(V, rel=1e-6)

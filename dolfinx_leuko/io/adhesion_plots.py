@@ -162,12 +162,14 @@ def _plot_motion(path: Path, rows: list[dict], tp, title: str, radius_um: float)
 
 
 def _clip_runaway(ax, t: np.ndarray, curves: list[np.ndarray]) -> None:
-    """Velocity limits from the first 98 % of the run, a note giving the peak beyond.
+    """Velocity limits from the run before its last ``RUNAWAY``, a note giving the peak beyond.
 
     The last bonds' runaway before t_e (speeds of mm/s over microseconds) would flatten the
     rest of the curves.
     """
-    early = t <= t[0] + 0.98 * (t[-1] - t[0])
+    from dolfinx_leuko.physics.motion import RUNAWAY
+
+    early = t <= t[0] + (1.0 - RUNAWAY) * (t[-1] - t[0])
     vals = np.concatenate([f[early] for f in curves])
     every = np.concatenate(curves)
     vals, every = vals[np.isfinite(vals)], every[np.isfinite(every)]

@@ -134,6 +134,11 @@ def settled_velocity(t: np.ndarray, x: np.ndarray, t0: float, t1: float,
     return float(np.polyfit(t[(t >= mid) & (t <= t1)], x[(t >= mid) & (t <= t1)], 1)[0])
 
 
+# the fraction of [t_p, t_e] at its end left out of the time mean of V_p and of the scale of
+# motion.png's velocities: the last bonds' runaway (a few ms of a t_e − t_p of seconds)
+RUNAWAY = 0.02
+
+
 def summarise(t, xc, pc, theta, vp, radius: float, t_p: float | None,
               t_e: float | None) -> dict:
     """The motion after t_p (lengths and speeds in the units of xc, pc, radius; θ in rad).
@@ -142,6 +147,9 @@ def summarise(t, xc, pc, theta, vp, radius: float, t_p: float | None,
     the rotation over it and the rolling fraction −R Δθ/Δx_c (1: rolling without slip, 0:
     sliding), the settled centroid velocity (:func:`settled_velocity`). The paper's: the
     mean of V_p (eq 11) over [t_p, t_e] and its estimate of the distance, V_p (t_e − t_p).
+    With a t_e the mean leaves out the last ``RUNAWAY`` of [t_p, t_e]: the last bonds'
+    runaway, where the front is no longer exponential and eq 11's V_p diverges (its
+    ∂ ln N/∂x vanishes between the last two bonded dofs).
     """
     t, xc, pc, theta, vp = (np.asarray(a, dtype=float) for a in (t, xc, pc, theta, vp))
     out = {"displacement_tp_te": None, "displacement_tp_end": None,
@@ -153,7 +161,7 @@ def summarise(t, xc, pc, theta, vp, radius: float, t_p: float | None,
     t1 = t[-1] if t_e is None else t_e
     dx = _at(t, xc, t1) - _at(t, xc, t_p)
     dth = _at(t, theta, t1) - _at(t, theta, t_p)
-    v = _mean(t, vp, t_p, t1)
+    v = _mean(t, vp, t_p, t1 if t_e is None else t_p + (1.0 - RUNAWAY) * (t1 - t_p))
     out.update({
         "displacement_tp_end": dx,
         "displacement_tp_te": dx if t_e is not None else None,
