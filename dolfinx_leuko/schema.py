@@ -340,7 +340,7 @@ _KINDS = [
              Key("time", "detach_stretch", "number",
                  "a step without equilibrium is the cell coming off (t_e) when a bond at N_bc "
                  "or more is stretched beyond this (units of L_b); otherwise the run fails",
-                 default=1.0, low=0.0, high=math.inf, low_open=True),
+                 default=0.8, low=0.0, high=math.inf, low_open=True),
              shared("solver.tol", default=1e-8),
              shared("solver.relax", default=0.7),
              shared("solver.rate_law"),

@@ -28,7 +28,7 @@ DEFAULTS = {
                      after_peeling=1.0,
                      first_step=1e-3, min_step=1e-6, max_step=0.2, max_change=0.02,
                      max_log_change=0.1, kinetics="explicit", shape_tol=2e-6, flow_tol=2e-6,
-                     fields_every=1.0, max_steps=5000, detach_stretch=1.0, tol=1e-8,
+                     fields_every=1.0, max_steps=5000, detach_stretch=0.8, tol=1e-8,
                      relax=0.7, rate_law="dembo",
                      checkpoint_every=10),
     "peel": dict(contact_length=L_C0, pull=2e-3, repulsion_stiffness=1e6, edge=2e-6,

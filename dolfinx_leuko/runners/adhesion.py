@@ -67,8 +67,17 @@ from dolfinx_leuko.stepping import Arrays, Composite, StepController
 # cell is ~1 in these units). The coupled term's large entries (D/Δt) set a round-off floor
 # near 1e-11 that the default 1e-11 would not always reach.
 NEWTON_ATOL = 1e-9
+# That floor grows as 1/Δt (about 1e-14 s/Δt in these units): below ROUNDOFF_STEP the
+# tolerance grows with it (:func:`newton_atol`), so that the tiny steps of the bonds' final
+# runaway before detachment are not failed by round-off.
+ROUNDOFF_STEP = 1e-4
 # The circle start: the fraction of the fluid load applied elastically at 0+ to tilt the bonds
 PRELOAD = 1e-3
+
+
+def newton_atol(dt: float) -> float:
+    """Newton's absolute tolerance for a step Δt (s): NEWTON_ATOL max(1, ROUNDOFF_STEP/Δt)."""
+    return NEWTON_ATOL * max(1.0, ROUNDOFF_STEP / dt)
 
 
 def _log_cut(dt: float, err: SolverError) -> None:
@@ -253,18 +262,19 @@ class Adhesion:
         finally:
             shell.coupling = coupling
 
-    def _solve_step(self, context: str, ramp: bool):
+    def _solve_step(self, context: str, ramp: bool, dt: float):
         """The shell and cytoplasm over the step: one Newton solve, or the load ramped in.
 
         With ``ramp`` the fluid load is ramped in by continuation within the step
         (:func:`ramp_fluid_load`, at most 8 cuts), as when the flow is applied to the bonded
-        circle. The last solve is the step under the full load either way.
+        circle. The last solve is the step under the full load either way. Newton's absolute
+        tolerance is :func:`newton_atol` of the step ``dt`` (s).
         """
-        shell = self.shell
+        shell, atol = self.shell, newton_atol(dt)
         if not ramp:
-            return shell.solve(context=context, max_it=25, atol=NEWTON_ATOL)
+            return shell.solve(context=context, max_it=25, atol=atol)
         return ramp_fluid_load(shell, lambda f: shell.solve(
-            context=f"{context}, flow ramp {f:.3g}", max_it=25, atol=NEWTON_ATOL), max_cuts=8,
+            context=f"{context}, flow ramp {f:.3g}", max_it=25, atol=atol), max_cuts=8,
             context=context)
 
     def advance(self, ramp: bool = False) -> dict:
@@ -317,7 +327,7 @@ class Adhesion:
         c2 = time.perf_counter()
         try:
             res = self._solve_step(f"adhesion step {self.step + 1}, t = "
-                                   f"{self.t + dt:.6g} s, dt = {dt:.3g} s", ramp)
+                                   f"{self.t + dt:.6g} s, dt = {dt:.3g} s", ramp, dt)
             x_new = self._shape()
             move = float(np.abs(x_new - self._x_old).max())
             # (not on the step that applies the flow to the circle: the cell jumps there
