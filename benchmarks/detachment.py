@@ -3,9 +3,9 @@
     ./leuko bench detachment [--only base,steps,meshes] [--out DIR] [--json F]
                              [--set key=value ...]
 
-``scenes/detachment.toml`` (Table 1 at τ_w = 6 dyn/cm², a 0.6 µm t0 contact on a wall
-whose ligands end 0.35 µm downstream of its middle, at a resolution finer than the default
-scene's) is run to detachment three times, each as its own process:
+``scenes/detachment.toml`` (Table 1 at τ_w = 6 dyn/cm², a 1 µm t0 contact on a wall whose
+ligands end 0.6 µm downstream of its middle) is run to detachment three times, each as its
+own process:
 
 - ``base``: the scene as shipped;
 - ``steps``: the shell elements at the contact (``mesh.edge``) and every step limit
