@@ -235,8 +235,8 @@ def test_no_bond_forms_beyond_the_ligands():
 def test_a_cell_rolls_off_the_end_of_the_ligands(tmp_path):
     """A 0.6 µm t0 contact on a wall whose ligands end 0.35 µm downstream of its middle: the
     leading edge cannot pass the end, the trailing bonds break after t_p, and the cell comes
-    off (t_e) once the trailing edge has reached the end; the balance laws hold to the last
-    step, through the final runaway of the bonds left."""
+    off once the trailing edge has reached the end (t_e: the onset of the last bonds'
+    runaway); the balance laws hold to the last step, through that runaway."""
     if MPI.COMM_WORLD.size > 1:
         pytest.skip("serial")
     import csv
@@ -261,12 +261,15 @@ def test_a_cell_rolls_off_the_end_of_the_ligands(tmp_path):
     assert 0.0 < t_p < t_e <= col["t_s"][-1] and col["contact_length_um"][-1] == 0.0
     assert np.all(col["contact_length_um"][:-1] > 0.0)
     assert col["leading_edge_x_um"].max() <= end + edge
-    # the trailing edge ends at the end of the ligands: the contact shrank to nothing there
+    # the trailing edge ends at the end of the ligands: the contact shrank to nothing there;
+    # t_e is the onset of the last bonds' runaway, in the last 0.1 µm of the contact
     assert abs(col["trailing_edge_x_um"][-1] - end) < edge
-    # the centroid travelled with the contact, rolling (the displacement of P_c from t_p)
-    moved = s["trailing_edge_displacement_tp_end_um"]
-    assert moved == pytest.approx(end - np.interp(t_p, col["t_s"], col["trailing_edge_x_um"]),
-                                  abs=edge)
+    assert end - 0.1 < np.interp(t_e, col["t_s"], col["trailing_edge_x_um"]) <= end + edge
+    assert s["detachment_criterion"].startswith("the last bond fell through N_bc, after the "
+                                                "runaway")
+    # the centroid travelled with the contact, rolling without slip
+    assert s["displacement_tp_te_um"] == pytest.approx(
+        s["trailing_edge_displacement_tp_end_um"], rel=0.1)
     assert 0.8 < s["rolling_fraction"] < 1.2
     assert col["force_balance_residual"].max() < 1e-8 and col["area_error"].max() < 1e-12
 

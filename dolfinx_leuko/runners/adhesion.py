@@ -150,6 +150,10 @@ class Adhesion:
         self.detachment_criterion: str | None = None  # how t_e was found
         self.interrupted: str | None = None  # the signal that stopped the run
         self.N_edge_prev = None
+        # the bonds' runaway: the largest stretch of a bond at N_bc or more at the last
+        # record (units of R_c) and when it last rose through detach_stretch L_b (s)
+        self.stretch_prev: float | None = None
+        self.runaway_onset: float | None = None
         self.motion: dict | None = None  # the last record's positions (diagnostics._motion)
         self.kinetics = cfg.kinetics  # the stretch the kinetics see (:meth:`_advance_bonds`)
         self._previous = None  # (wⁿ⁻¹, Δtⁿ⁻¹) of the last accepted step
@@ -188,7 +192,8 @@ class Adhesion:
         """The scalars and rank 0's arrays a resumed run needs (with :meth:`functions`)."""
         st = dict(t=self.t, dt=self.dt, step=self.step, x_flow=self.x_flow,
                   exterior_solves=self.exterior_solves, t_p=self.t_p,
-                  N_edge_prev=self.N_edge_prev, flow_fx=self.flow_result.fx,
+                  N_edge_prev=self.N_edge_prev, stretch_prev=self.stretch_prev,
+                  runaway_onset=self.runaway_onset, flow_fx=self.flow_result.fx,
                   flow_fy=self.flow_result.fy, flow_tz=self.flow_result.tz,
                   dt_previous=None if self._previous is None else self._previous[1],
                   motion=motion_state(self))
@@ -209,6 +214,8 @@ class Adhesion:
         self.exterior_solves = int(st["exterior_solves"])
         self.t_p = None if st["t_p"] is None else float(st["t_p"])
         self.N_edge_prev = st["N_edge_prev"]
+        self.stretch_prev = st.get("stretch_prev")
+        self.runaway_onset = st.get("runaway_onset")
         restore_motion(self, st.get("motion"))
         # wⁿ⁻¹ of the midpoint kinetics (a checkpoint of an earlier version has none: the
         # first step after the resume then takes the explicit kinetics)
@@ -238,6 +245,21 @@ class Adhesion:
         contact).
         """
         return self.bonds.max_bonded_stretch() >= self.cfg.detach_stretch * self.bonds.L_b
+
+    def _track_runaway(self, dt: float) -> None:
+        """Track the onset of the bonds' runaway, which is t_e if the cell then comes off.
+
+        The onset: when the largest stretch of a bond at N_bc or more last rose through
+        ``time.detach_stretch`` L_b (linear in time over the step).
+        """
+        level = self.cfg.detach_stretch * self.bonds.L_b
+        xi = self.bonds.max_bonded_stretch()
+        before = self.stretch_prev
+        if xi < level:
+            self.runaway_onset = None
+        elif before is not None and before < level:
+            self.runaway_onset = self.t - dt + dt * (level - before) / (xi - before)
+        self.stretch_prev = xi
 
     def edge_density(self) -> float:
         """N_b at the trailing end of the t0 bonded zone (units R_c⁻²)."""
@@ -310,6 +332,7 @@ class Adhesion:
         if self.t_p is None:
             self.t_p = crossing_time(self.t, dt, self.N_edge_prev, Ne, bonds.N_c)
         self.N_edge_prev = Ne
+        self._track_runaway(dt)
         self.x_new = x_new
         return {"dt": dt, "newton": res.iterations, "cuts": stepper.cuts, "move": move,
                 "cut_reasons": stepper.reasons, **info}
@@ -590,12 +613,13 @@ def _time_loop(sim: Adhesion, cfg, writer, progress, stop) -> str:
             if not sim.runaway():
                 raise
             # no equilibrium with the bonds left in the runaway: they go within ms, and
-            # the cell with them (t_e: the last equilibrium)
-            sim.detached, sim.detachment_criterion = sim.t, (
+            # the cell with them (t_e: the runaway's onset)
+            onset = sim.runaway_onset
+            sim.detached, sim.detachment_criterion = sim.t if onset is None else onset, (
                 f"bond runaway: no equilibrium after t = {sim.t:.6g} s with a bond at N_bc "
                 f"or more stretched beyond {cfg.detach_stretch:g} L_b")
             if sim.comm.rank == 0:
-                logger.info(f"the cell comes off the wall at t_e = {sim.t:.6g} s: "
+                logger.info(f"the cell comes off the wall at t_e = {sim.detached:.6g} s: "
                             f"{sim.detachment_criterion} ({str(err)[:200]})")
             return ""
         c = time.perf_counter()
@@ -614,8 +638,12 @@ def _time_loop(sim: Adhesion, cfg, writer, progress, stop) -> str:
             # t_e: the last bond falls through N_bc within the step (log-linear in time)
             te = crossing_time(sim.t, info["dt"], n_before, sim.bonds.max_density(),
                                sim.bonds.N_c)
-            sim.detached = sim.t if te is None else te
-            sim.detachment_criterion = "the last bond fell through N_bc"
+            te = sim.t if te is None else te
+            sim.detached = te if sim.runaway_onset is None else sim.runaway_onset
+            sim.detachment_criterion = "the last bond fell through N_bc" + (
+                "" if sim.runaway_onset is None else
+                f", after the runaway of the bonds left (t_e: its onset, the largest stretch "
+                f"rising through {cfg.detach_stretch:g} L_b)")
             return ""
         if stop.requested(sim.comm):
             sim.interrupted = stop.name
