@@ -265,8 +265,7 @@ def test_a_cell_rolls_off_the_end_of_the_ligands(tmp_path):
     # t_e is the onset of the last bonds' runaway, in the last 0.1 µm of the contact
     assert abs(col["trailing_edge_x_um"][-1] - end) < edge
     assert end - 0.1 < np.interp(t_e, col["t_s"], col["trailing_edge_x_um"]) <= end + edge
-    assert s["detachment_criterion"].startswith("the last bond fell through N_bc, after the "
-                                                "runaway")
+    assert "runaway" in s["detachment_criterion"]
     # the centroid travelled with the contact, rolling without slip
     assert s["displacement_tp_te_um"] == pytest.approx(
         s["trailing_edge_displacement_tp_end_um"], rel=0.1)

@@ -68,16 +68,20 @@ from dolfinx_leuko.stepping import Arrays, Composite, StepController
 # near 1e-11 that the default 1e-11 would not always reach.
 NEWTON_ATOL = 1e-9
 # That floor grows as 1/Δt (about 1e-14 s/Δt in these units): below ROUNDOFF_STEP the
-# tolerance grows with it (:func:`newton_atol`), so that the tiny steps of the bonds' final
-# runaway before detachment are not failed by round-off.
+# tolerance grows with it (:func:`newton_atol`), up to 100 NEWTON_ATOL (Δt = time.min_step's
+# default, 1e-6 s), so that the tiny steps of the bonds' final runaway before detachment are
+# not failed by round-off while the force balance stays within 1e-7.
 ROUNDOFF_STEP = 1e-4
 # The circle start: the fraction of the fluid load applied elastically at 0+ to tilt the bonds
 PRELOAD = 1e-3
 
 
 def newton_atol(dt: float) -> float:
-    """Newton's absolute tolerance for a step Δt (s): NEWTON_ATOL max(1, ROUNDOFF_STEP/Δt)."""
-    return NEWTON_ATOL * max(1.0, ROUNDOFF_STEP / dt)
+    """Newton's absolute tolerance for a step Δt (s).
+
+    NEWTON_ATOL min(100, max(1, ROUNDOFF_STEP/Δt)).
+    """
+    return NEWTON_ATOL * min(100.0, max(1.0, ROUNDOFF_STEP / dt))
 
 
 def _log_cut(dt: float, err: SolverError) -> None:
