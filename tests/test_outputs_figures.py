@@ -34,7 +34,7 @@ def _run_data(t_p=0.6):
         snaps.append((s, xs, (sig, N, xs[:, 2], xs[:, 1])))
     p = SimpleNamespace(wall_shear_stress=6.0, cytoplasm_viscosity=100.0,
                         critical_density_ratio=1e-4)
-    sim = SimpleNamespace(R=R, t_p=t_p, p=p, data=SimpleNamespace(initial=3e10),
+    sim = SimpleNamespace(R=R, t_p=t_p, detached=None, p=p, data=SimpleNamespace(initial=3e10),
                           setup=SimpleNamespace(bond_length=0.0125),
                           bonds=SimpleNamespace(N_c=1e-4 * n0),
                           cfg=SimpleNamespace(contact_length=2e-4, onset_from=None))
