@@ -244,9 +244,9 @@ class Adhesion:
     def runaway(self) -> bool:
         """Whether a bond at N_bc or more is stretched beyond ``time.detach_stretch`` L_b.
 
-        Its K− is then e^{(K_s − K_ts) ξ²/2k_BT} K−0 ≈ 1e5 K−0 or more (Table 1), and the
-        last bonds break within milliseconds (the finite-time runaway of a shrinking
-        contact).
+        Its K− is then e^{(K_s − K_ts) ξ²/2k_BT} K−0, about 2e3 K−0 or more at the default
+        0.8 (Table 1), and the last bonds break within a millisecond (the finite-time
+        runaway of a shrinking contact).
         """
         return self.bonds.max_bonded_stretch() >= self.cfg.detach_stretch * self.bonds.L_b
 
