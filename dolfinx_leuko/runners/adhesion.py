@@ -55,6 +55,7 @@ from dolfinx_leuko.log import logger
 from dolfinx_leuko.physics.peeling_zone import centroid_x
 from dolfinx_leuko.problems.bond_state import BondState, KineticsData, crossing_time
 from dolfinx_leuko.problems.interior_operator import InteriorOperator
+from dolfinx_leuko.runners import detachment
 from dolfinx_leuko.runners.adhesion_diagnostics import diagnostics, motion_state, restore_motion
 from dolfinx_leuko.runners.equilibrium import solve_equilibrium
 from dolfinx_leuko.scaling import Scaling
@@ -241,30 +242,6 @@ class Adhesion:
             self.coupling.restore(st)
 
     # -- one step ---------------------------------------------------------------------------
-    def runaway(self) -> bool:
-        """Whether a bond at N_bc or more is stretched beyond ``time.detach_stretch`` L_b.
-
-        Its K− is then e^{(K_s − K_ts) ξ²/2k_BT} K−0, about 2e3 K−0 or more at the default
-        0.8 (Table 1), and the last bonds break within a millisecond (the finite-time
-        runaway of a shrinking contact).
-        """
-        return self.bonds.max_bonded_stretch() >= self.cfg.detach_stretch * self.bonds.L_b
-
-    def _track_runaway(self, dt: float) -> None:
-        """Track the onset of the bonds' runaway, which is t_e if the cell then comes off.
-
-        The onset: when the largest stretch of a bond at N_bc or more last rose through
-        ``time.detach_stretch`` L_b (linear in time over the step).
-        """
-        level = self.cfg.detach_stretch * self.bonds.L_b
-        xi = self.bonds.max_bonded_stretch()
-        before = self.stretch_prev
-        if xi < level:
-            self.runaway_onset = None
-        elif before is not None and before < level:
-            self.runaway_onset = self.t - dt + dt * (level - before) / (xi - before)
-        self.stretch_prev = xi
-
     def edge_density(self) -> float:
         """N_b at the trailing end of the t0 bonded zone (units R_c⁻²)."""
         s, N = self.bonds.profile()
@@ -336,7 +313,7 @@ class Adhesion:
         if self.t_p is None:
             self.t_p = crossing_time(self.t, dt, self.N_edge_prev, Ne, bonds.N_c)
         self.N_edge_prev = Ne
-        self._track_runaway(dt)
+        detachment.track_runaway(self, dt)
         self.x_new = x_new
         return {"dt": dt, "newton": res.iterations, "cuts": stepper.cuts, "move": move,
                 "cut_reasons": stepper.reasons, **info}
@@ -614,17 +591,8 @@ def _time_loop(sim: Adhesion, cfg, writer, progress, stop) -> str:
         try:
             info = sim.advance()
         except SolverError as err:
-            if not sim.runaway():
+            if not detachment.by_runaway(sim, err):
                 raise
-            # no equilibrium with the bonds left in the runaway: they go within ms, and
-            # the cell with them (t_e: the runaway's onset)
-            onset = sim.runaway_onset
-            sim.detached, sim.detachment_criterion = sim.t if onset is None else onset, (
-                f"bond runaway: no equilibrium after t = {sim.t:.6g} s with a bond at N_bc "
-                f"or more stretched beyond {cfg.detach_stretch:g} L_b")
-            if sim.comm.rank == 0:
-                logger.info(f"the cell comes off the wall at t_e = {sim.detached:.6g} s: "
-                            f"{sim.detachment_criterion} ({str(err)[:200]})")
             return ""
         c = time.perf_counter()
         diag = diagnostics(sim, info)
@@ -639,15 +607,7 @@ def _time_loop(sim: Adhesion, cfg, writer, progress, stop) -> str:
         sim.timing["output"] += time.perf_counter() - c
         progress.update(sim, info["dt"], diag["contact_length_um"])
         if diag["contact_length_um"] <= 0.0:
-            # t_e: the last bond falls through N_bc within the step (log-linear in time)
-            te = crossing_time(sim.t, info["dt"], n_before, sim.bonds.max_density(),
-                               sim.bonds.N_c)
-            te = sim.t if te is None else te
-            sim.detached = te if sim.runaway_onset is None else sim.runaway_onset
-            sim.detachment_criterion = "the last bond fell through N_bc" + (
-                "" if sim.runaway_onset is None else
-                f", after the runaway of the bonds left (t_e: its onset, the largest stretch "
-                f"rising through {cfg.detach_stretch:g} L_b)")
+            detachment.without_bonds(sim, info["dt"], n_before)
             return ""
         if stop.requested(sim.comm):
             sim.interrupted = stop.name
