@@ -18,6 +18,8 @@ import dolfinx.fem.petsc as fem_petsc
 import numpy as np
 from dolfinx import fem
 
+from dolfinx_leuko.block_assembly import BlockAssembler
+
 _KSP_REASONS = {v: k for k, v in PETSc.KSP.ConvergedReason.__dict__.items()
                 if isinstance(v, int)}
 
@@ -225,6 +227,7 @@ class BlockNewton:
 
         self._local = get_local_vectors
         self.residuals, self.jacobians, self.functions = residuals, jacobians, functions
+        self.assembler = BlockAssembler(residuals, jacobians)
         self.maps = [(f.function_space.dofmap.index_map, f.function_space.dofmap.index_map_bs)
                      for f in functions]
         self.comm = functions[0].function_space.mesh.comm
@@ -305,12 +308,9 @@ class BlockNewton:
         """Newton from the functions' current values; convergence as in :func:`_newton_loop`."""
         A, b, functions = self._matrix(extra), self.b, self.functions
         self._norm, self._target, self._rtol = None, atol, rtol
-        residuals, jacobians = self.residuals, self.jacobians
 
         def assemble_residual():
-            with b.localForm() as bl:
-                bl.set(0.0)
-            fem_petsc.assemble_vector_block(b, residuals, jacobians, bcs=[])
+            self.assembler.vector(b)
             if extra is not None:
                 extra.add_residual(b)
             b.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
@@ -321,7 +321,7 @@ class BlockNewton:
             kept = extra is not None and not self._first and extra.start_jacobian(A)
             if not kept:
                 A.zeroEntries()
-            fem_petsc.assemble_matrix_block(A, jacobians, bcs=[])
+            self.assembler.matrix(A)
             A.assemble()
             if extra is not None and not kept:
                 extra.add_jacobian(A)

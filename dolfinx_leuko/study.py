@@ -86,7 +86,8 @@ def expand(path: Path, overrides: list[str] | None = None,
     """The study and its scenes: a list of {"name", "values", "data"} (grid over the sweep).
 
     ``tiny``: only the first and last value of the first swept key and the first value of
-    the others (a quick check that a study runs).
+    the others, the ``overrides`` applied over the swept values too (a quick check that a
+    study runs: its step budget wins over a sweep's ``time.max_steps``).
     """
     raw = read_toml(path, "study")
     try:
@@ -119,6 +120,8 @@ def expand(path: Path, overrides: list[str] | None = None,
         sets = [f"{k}={json.dumps(v)}" for k, v in values.items()]
         name = "-".join([stem] + [f"{k.split('.')[-1]}={_format(v)}" for k, v in values.items()])
         data = apply_overrides(base, sets)
+        if tiny:  # a tiny run's limits (the overrides) win over the sweep's values
+            data = apply_overrides(data, overrides or [])
         data["name"] = name
         scenes.append({"name": name, "values": values, "data": data, "source": source})
     return study, scenes

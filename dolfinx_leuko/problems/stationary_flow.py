@@ -191,7 +191,11 @@ class StationaryFlow:
         self._petsc = []
         if self.mesh is not None:
             self.mesh = None
+            # the old mesh's objects form reference cycles: collect them, then freeze what is
+            # left (gc.freeze), so that the next collection scans only the objects made
+            # since (a full scan of the long-lived ones cost ~80 ms a mesh)
             gc.collect()
+            gc.freeze()
             PETSc.garbage_cleanup(self.comm)
 
     # -- solve -------------------------------------------------------------------------------
