@@ -1,6 +1,8 @@
 """The peel scene: bonds at the trailing edge rupture in finite time, the edge advances,
 its speed from eq 11 agrees with the level-set speed, and the times converge."""
 
+import math
+
 from mpi4py import MPI
 
 import numpy as np
@@ -30,8 +32,9 @@ def mean_speeds(h):
 
 
 def test_peeling_front():
+    # the peel scene's zone elements (20 nm) and step limit, and both refined by √2
     coarse = run(MPI.COMM_WORLD, 2e-6, 0.02)
-    fine = run(MPI.COMM_WORLD, 1e-6, 0.01)
+    fine = run(MPI.COMM_WORLD, 2e-6 / math.sqrt(2.0), 0.02 / math.sqrt(2.0))
     for h in (coarse, fine):
         # N_b at the trailing edge reaches N_bc in finite time (the paper's t_p)
         assert h.first_rupture is not None and 1.0 < h.first_rupture < 3.5
@@ -39,17 +42,19 @@ def test_peeling_front():
         # P_c moves monotonically inward once the edge has ruptured
         assert np.all(np.diff(e[np.isfinite(e)]) >= -1e-12)
         assert ls > 0
-    # halving the zone elements (20 -> 10 nm) and the step limit changes t_p by < 1%
-    assert abs(fine.first_rupture - coarse.first_rupture) < 0.01 * fine.first_rupture
+    # refining the zone elements (20 -> 14 nm) and the step limit by √2 changes t_p by
+    # < 0.5 % (measured 0.16 %; halving both, to 10 nm, changes it by 0.25 %)
+    assert abs(fine.first_rupture - coarse.first_rupture) < 0.005 * fine.first_rupture
     # V_p two ways (eq 11 and the speed of the N_bc level set), over the peeling phase
     ls, v11, _ = mean_speeds(fine)
     assert v11 == pytest.approx(ls, rel=0.01)
 
 
 def test_detachment_is_the_runaway():
-    # 0.25 dyn/cm pulls the ring off (scenes/peel.toml); coarse zone (40 nm) for speed: the
-    # convergence of the detachment time under refinement is benchmarks/peel.py
-    h = simulate(MPI.COMM_WORLD, P, 2e-4, 0.25, 4e-6, 10.0, max_change=0.04)
+    # 0.25 dyn/cm pulls the ring off (scenes/peel.toml); coarse zone (40 nm) and steps
+    # (max_change 0.06: 2793 steps instead of 4169 at 0.04, the detachment time 0.27 % later)
+    # for speed: the convergence of the detachment time under refinement is benchmarks/peel.py
+    h = simulate(MPI.COMM_WORLD, P, 2e-4, 0.25, 4e-6, 10.0, max_change=0.06)
     assert not h.stopped and h.fronts_meet is not None
     assert h.first_rupture < 0.5 * h.detachment  # not the first rupture
     # the onset of the runaway: the bonds left reach L_b, then 2 L_b and 4 L_b, then the
