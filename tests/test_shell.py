@@ -229,3 +229,36 @@ def test_adhered_state_transferred_to_a_finer_mesh_converges_at_once():
     assert res.iterations <= 4
     ref = bond_profile(new, fine)["max_force"]
     assert ref == pytest.approx(adhered(comm, 0.0025)[2]["max_force"], rel=1e-8)
+
+
+@pytest.mark.parallel
+def test_block_assembly_equals_dolfinx():
+    """The shell's residual and Jacobian by BlockAssembler equal DOLFINx's block assembly
+    (same layout, same values) on a bonded, deformed state, in serial and on 2 ranks."""
+    from petsc4py import PETSc
+
+    import dolfinx.fem.petsc as fem_petsc
+
+    sh, _, _ = adhered(MPI.COMM_WORLD, 0.02)
+    nw = sh.newton
+    for f in sh.w:  # away from the solution: every term of the residual non-zero
+        f.x.array[:] += 1e-3 * np.sin(np.arange(len(f.x.array)))
+        f.x.scatter_forward()
+    b0 = fem_petsc.assemble_vector_block(sh.F, sh.J, bcs=[])
+    b1 = b0.duplicate()
+    nw.assembler.vector(b1)
+    b1.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+    assert b0.norm() > 1e-3
+    b1.axpy(-1.0, b0)
+    assert b1.norm() < 1e-12 * b0.norm()
+    A0 = fem_petsc.assemble_matrix_block(sh.J, bcs=[])
+    A0.assemble()
+    A1 = fem_petsc.create_matrix_block(sh.J)
+    A1.zeroEntries()
+    nw.assembler.matrix(A1)
+    A1.assemble()
+    A1.axpy(-1.0, A0)
+    assert A1.norm() < 1e-12 * A0.norm()
+    for obj in (b0, b1, A0, A1):
+        obj.destroy()
+    sh.destroy()
