@@ -17,6 +17,13 @@ from dolfinx_leuko.runners.adhesion_diagnostics import wall_contact_length
 from dolfinx_leuko.scene import Scene
 
 ROOT = Path(__file__).resolve().parent.parent
+# the t0 fixed point's tolerance (units R_c) in the scenes whose subject is not t0 and whose
+# checks are far coarser than t0's precision: 4 pm, not the default 0.04 pm (below ~1e-6 R_c a
+# shape change is the noise of the remeshed exterior flow, tests/test_study.py::TINY); t_p
+# moves by ~3e-7 (relative), about 1 s less per t0. Not where two runs are compared to 1e-8
+# (the resume tests): at this tolerance two processes' t0 states differed enough for the
+# resume test's centroid speeds to differ by 1.2e-8 µm/s, over its limit of 1e-8.
+T0_TOL = 1e-6
 
 
 def polygon_moments(pts):
@@ -249,7 +256,7 @@ def test_a_cell_rolls_off_the_end_of_the_ligands(tmp_path):
                      f'[wall]\nligand_end = "{end} um"\n'
                      f'[mesh]\nedge = "{1e3 * edge:g} nm"\nmargin = "0.6 um"\n'
                      '[time]\nend = "10 s"\nfirst_step = "0.01 s"\nmax_log_change = 0.3\n'
-                     'max_steps = 800\n')
+                     f'max_steps = 800\n[solver]\ntol = {T0_TOL}\n')
     r = subprocess.run([sys.executable, "-m", "dolfinx_leuko", "run", str(scene), "--out",
                         "out", "-q"], capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode == 0, r.stderr[-2000:]
@@ -329,7 +336,8 @@ def _peeling_time(tau_w, K_ts=3.96):
     sc = Scene(kind="adhesion", name="t",
                parameters={"wall_shear_stress": tau_w, "transition_stiffness": K_ts},
                shape={"contact_length": "1.5 um"}, mesh={"edge": "40 nm", "margin": "0.3 um"},
-               time={"first_step": "0.01 s", "max_log_change": 0.3})
+               time={"first_step": "0.01 s", "max_log_change": 0.3},
+               solver={"tol": T0_TOL})
     sim = A.Adhesion(MPI.COMM_WORLD, sc.physical(), sc.resolved())
     while sim.t_p is None and sim.step < 400:
         sim.advance()
