@@ -18,11 +18,13 @@ from dolfinx_leuko.scene import load_scene
 
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 ap.add_argument("--fast", action="store_true",
-                help="a 1.5 um contact, 40 nm shell elements at the edges, 25 steps")
+                help="a 1.5 um contact, 40 nm shell elements at the edges, the t0 fixed "
+                     "point to 1e-6 R_c, 25 steps")
 ap.add_argument("--out", default="results/demo-adhesion")
 args = ap.parse_args()
 sets = (['shape.contact_length="1.5 um"', 'mesh.edge="40 nm"', 'mesh.margin="0.3 um"',
-         "time.max_steps=25", 'time.first_step="0.01 s"'] if args.fast else [])
+         "time.max_steps=25", 'time.first_step="0.01 s"', "solver.tol=1e-6"]
+        if args.fast else [])
 summary = adhesion.run(load_scene(None, sets), Path(args.out), MPI.COMM_WORLD)
 if MPI.COMM_WORLD.rank == 0:
     assert summary["force_balance_residual_max"] < 1e-6, "force balance not closed"

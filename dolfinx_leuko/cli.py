@@ -235,7 +235,8 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--out", help="output folder (default results/<study name>)")
     study.add_argument("--tiny", action="store_true",
                        help="only the first and last value of the first swept key and the "
-                            "first of the others (a quick check)")
+                            "first of the others, the --set items over the swept values too "
+                            "(a quick check)")
     study.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                        help="override a value of the base scene")
     study.add_argument("--dry-run", action="store_true",
