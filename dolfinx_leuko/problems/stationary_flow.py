@@ -142,7 +142,7 @@ class StationaryFlow:
             rho: density (in the solver's units).
             dirichlet: facet tag → velocity ``f(x) -> (2, n)`` array, or None for no slip.
         """
-        self.destroy()
+        self.destroy(final=False)
         t0 = time.perf_counter()
         tp = self.templates
         msh, ft = meshed.mesh, meshed.facet_tags
@@ -184,18 +184,25 @@ class StationaryFlow:
         self._petsc = [self.P, self.ksp]
         self.setup_seconds = time.perf_counter() - t0
 
-    def destroy(self):
-        """Free the PETSc objects of the current mesh (collectively: gc on all ranks)."""
+    def destroy(self, final: bool = True):
+        """Free the PETSc objects of the current mesh (collectively: gc on all ranks).
+
+        Before a new mesh (``final=False``) the old mesh's objects, which form reference
+        cycles, are collected and what is left is frozen (gc.freeze), so that the next
+        collection scans only the objects made since: a full scan of the long-lived ones cost
+        ~80 ms a mesh. The last destroy (``final``) unfreezes them first, so that nothing
+        frozen outlives the problem (e.g. the scenes of a study run in one process).
+        """
         for obj in self._petsc:
             obj.destroy()
         self._petsc = []
         if self.mesh is not None:
             self.mesh = None
-            # the old mesh's objects form reference cycles: collect them, then freeze what is
-            # left (gc.freeze), so that the next collection scans only the objects made
-            # since (a full scan of the long-lived ones cost ~80 ms a mesh)
+            if final:
+                gc.unfreeze()
             gc.collect()
-            gc.freeze()
+            if not final:
+                gc.freeze()
             PETSc.garbage_cleanup(self.comm)
 
     # -- solve -------------------------------------------------------------------------------
