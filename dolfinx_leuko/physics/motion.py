@@ -38,6 +38,34 @@ def rotation(reference: np.ndarray, x: np.ndarray, y: np.ndarray) -> float:
     return float(np.angle(z))
 
 
+def change_but_slide(x_new: np.ndarray, x_old: np.ndarray) -> float:
+    """The largest component of the nodal displacements from ``x_old`` (n, 2) once a slide
+    along the wall is removed: the largest |x_new − x_old − (d, 0)| over nodes and both
+    components, d the midrange of the x-displacements (the d that makes the x part smallest).
+
+    A cell slid along the wall (x) meets the same channel flow: the channel is meshed about
+    its centroid, so the traction at each material point is unchanged (measured in
+    tests/test_exterior_flow.py). A rise off the wall, a rotation or a deformation counts.
+    """
+    d = np.asarray(x_new, dtype=float) - np.asarray(x_old, dtype=float)
+    d[:, 0] -= 0.5 * (d[:, 0].max() + d[:, 0].min())
+    return float(np.abs(d).max())
+
+
+def rigid_fit(x_old: np.ndarray, x_new: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """The rigid motion x ↦ Q (x − c_old) + c_new that best maps ``x_old`` onto ``x_new``
+    (points (n, 2), least squares: Kabsch), and what is left, max_k |x_new,k − that map|.
+
+    Returns (Q (2, 2), the shift c_new − Q c_old, the largest deviation); c are the means.
+    """
+    a, b = np.asarray(x_old, dtype=float), np.asarray(x_new, dtype=float)
+    ca, cb = a.mean(axis=0), b.mean(axis=0)
+    u, _, vt = np.linalg.svd((a - ca).T @ (b - cb))
+    q = (u @ np.diag([1.0, np.sign(np.linalg.det(u @ vt))]) @ vt).T
+    shift = cb - q @ ca
+    return q, shift, float(np.abs(b - (a @ q.T + shift)).max())
+
+
 def unwrap(previous: float | None, angle: float) -> float:
     """``angle`` shifted by a multiple of 2π to within π of ``previous`` (a continuous θ(t))."""
     if previous is None:
