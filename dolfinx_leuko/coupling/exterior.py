@@ -68,12 +68,11 @@ def _project_sigma(points: np.ndarray, s: np.ndarray, x: np.ndarray) -> np.ndarr
     sb = np.where(sb <= sa, sb + 2 * np.pi, sb)
     ab = b - a
     L2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
-    out = np.empty(len(points))
-    for k, q in enumerate(points):
-        t = np.clip(np.einsum("ij,ij->i", q - a, ab) / L2, 0.0, 1.0)
-        d = np.linalg.norm(a + t[:, None] * ab - q, axis=1)
-        j = int(np.argmin(d))
-        out[k] = sa[j] + t[j] * (sb[j] - sa[j])
+    q = np.asarray(points)[:, None, :]  # (points, segments, 2)
+    t = np.clip(np.einsum("psi,si->ps", q - a, ab) / L2, 0.0, 1.0)
+    d = np.linalg.norm(a + t[..., None] * ab - q, axis=2)
+    j = np.argmin(d, axis=1)
+    out = sa[j] + t[np.arange(len(j)), j] * (sb[j] - sa[j])
     return (out + np.pi) % (2 * np.pi) - np.pi
 
 
@@ -246,19 +245,18 @@ def _spread_over_cells(shell: Shell, A: np.ndarray, Bt: np.ndarray, Fw: np.ndarr
     lengths = _cell_lengths(shell)
     follower = _cell_traction_integrals(shell) if over_fields else None
     width = np.maximum(Bt - A, 1e-300)
+    ends = sigma_of(geo.x[geo.dofmap[:ncells, :2], :2])  # (cells, 2): σ of the end vertices
+    ca, cb = ends[:, :1], ends[:, 1:]
+    cb = np.where(cb <= ca, cb + 2 * np.pi, cb)
+    total = np.zeros((ncells, 2))
+    for shift in (0.0, 2 * np.pi, -2 * np.pi):  # the tiles (cells, tiles) each overlaps
+        ov = np.clip(np.minimum(Bt + shift, cb) - np.maximum(A + shift, ca), 0.0, None)
+        total += (ov / width) @ Fw
+    dof = Vf.dofmap.list[:ncells, 0]
     vals = np.zeros((len(field.x.array) // 2, 2))
-    for c in range(ncells):
-        ca, cb = sigma_of(geo.x[geo.dofmap[c][:2], :2])
-        if cb <= ca:
-            cb += 2 * np.pi
-        total = np.zeros(2)
-        for shift in (0.0, 2 * np.pi, -2 * np.pi):
-            ov = np.clip(np.minimum(Bt + shift, cb) - np.maximum(A + shift, ca), 0.0, None)
-            total += (Fw * (ov / width)[:, None]).sum(axis=0)
-        dof = Vf.dofmap.cell_dofs(c)[0]
-        vals[dof] = force_ratio * total
-        if follower is not None:
-            vals[dof] -= follower[dof]
-        vals[dof] /= lengths[dof]
+    vals[dof] = force_ratio * total
+    if follower is not None:
+        vals[dof] -= follower[dof]
+    vals[dof] /= lengths[dof][:, None]
     field.x.array[:] = vals.ravel()
     field.x.scatter_forward()
