@@ -17,6 +17,7 @@ import scifem
 from dolfinx_leuko.geometry import shapes
 from dolfinx_leuko.problems.exterior_flow import ExteriorFlow
 from dolfinx_leuko.problems.shell import Shell
+from dolfinx_leuko.solvers import SolverError
 
 
 def shell_outline(shell: Shell, h_cut: float) -> tuple[shapes.Outline, np.ndarray]:
@@ -43,6 +44,9 @@ def fluid_traction_on_shell(flow: ExteriorFlow, shell: Shell, nodes: np.ndarray,
     wet = x[:, 1] >= h_cut
     pts = x + 1e-6 * n_out
     vals = scifem.evaluate_function(sig, pts[wet]).reshape(-1, 2, 2)
+    if not np.isfinite(vals).all():  # scifem gives -inf where no cell holds the point
+        raise SolverError(f"{int((~np.isfinite(vals)).any(axis=(1, 2)).sum())} of the "
+                          "shell's nodes lie outside the flow's mesh: no traction there")
     t = np.zeros_like(x)
     t[wet] = np.einsum("nij,nj->ni", vals, n_out[wet])
     tn = np.einsum("ni,ni->n", t, n_out)
