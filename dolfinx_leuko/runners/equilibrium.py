@@ -174,9 +174,7 @@ def _fixed_point(shell, flow, hc: float, stress_ratio: float, tol: float, relax:
             log(history[-1])
         if k > 0 and dx < tol:
             return res, fluid_total, history
-        if not frozen and k > 0 and dx < FROZEN_FLOW:
-            frozen = True
-            aitken = AitkenRelaxation(shell.comm, [shell.fields[n] for n in names], relax)
+        frozen = frozen or (k > 0 and dx < FROZEN_FLOW)
         if frozen:  # the same flow, handed over to the new shape
             nodes = shell.shape_everywhere()
             fluid_total = transfer(1.0)
@@ -185,7 +183,7 @@ def _fixed_point(shell, flow, hc: float, stress_ratio: float, tol: float, relax:
             fluid_total = transfer(1.0)
         # near the fixed point: no relaxation, and the correction matched to the final
         # shape, so that the resultant handed over is the flow's to round-off
-        if dx >= 100 * tol or frozen:
+        if dx >= 100 * tol:
             omega = aitken.factor([shell.fields[n].x.array for n in names], old)
             for n, b in zip(names, old):
                 f = shell.fields[n].x.array
