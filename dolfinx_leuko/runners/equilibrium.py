@@ -98,8 +98,10 @@ def _result(shell, setup, flow, res, history, fluid, stress_ratio, applied: bool
 # gmsh meshes outlines that differ by ~1e-7 R_c into different meshes (1421 to 1425 cells for
 # a 2 µm contact at 3 dyn/cm², exterior level 0), whose tractions move the shape by ~3e-6 R_c,
 # so that with a new mesh at every iteration the fixed point wanders at that level instead of
-# reaching a tolerance of 1e-8 R_c. Below it the shell is iterated under the last flow, whose
-# nodal forces are handed over again on each new shape (the resultant stays the flow's own).
+# reaching a tolerance of 1e-8 R_c. Below it the shell is iterated under the last flow, handed
+# over again to each new shape (its traction sampled at the new nodes, its nodal forces
+# spread: the resultant stays the flow's own). Handing over the nodal forces alone, the
+# traction fields kept, is unstable (at 9 dyn/cm² the change grew by 1.22 per iteration).
 FROZEN_FLOW = 1e-6
 
 
@@ -177,10 +179,9 @@ def _fixed_point(shell, flow, hc: float, stress_ratio: float, tol: float, relax:
         frozen = frozen or (k > 0 and dx < FROZEN_FLOW)
         if frozen:  # the same flow, handed over to the new shape
             nodes = shell.shape_everywhere()
-            fluid_total = transfer(1.0)
         else:
             res, nodes = flow_on(k + 2)
-            fluid_total = transfer(1.0)
+        fluid_total = transfer(1.0)
         # near the fixed point: no relaxation, and the correction matched to the final
         # shape, so that the resultant handed over is the flow's to round-off
         if dx >= 100 * tol:
