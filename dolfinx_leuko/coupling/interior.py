@@ -66,8 +66,11 @@ class RingInterpolation:
 
 
 def turn_block(block: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """R B Rᵀ, R = diag(q, ..., q): the block B (2m, 2m) of (x, y) pairs per node, turned by
-    the rotation q (2, 2), as the operator of a rigidly rotated interior."""
+    """R B Rᵀ, R = diag(q, ..., q): the block B turned by the rotation q.
+
+    B (2m, 2m) holds (x, y) pairs per node; q (2, 2). The operator of the interior turned
+    rigidly by q.
+    """
     m = block.shape[0] // 2
     b = np.einsum("ab,ibjc->iajc", q, block.reshape(m, 2, m, 2))
     return np.einsum("iajc,dc->iajd", b, q).reshape(2 * m, 2 * m)
@@ -171,9 +174,12 @@ class ViscousCoupling:
         return self.comm.bcast(info, root=0)
 
     def _reuse(self, x_now: np.ndarray) -> str | None:
-        """Whether D serves the boundary at ``x_now`` (rank 0): "keep" (as it is, within
-        ``tol`` of its rigid frame, any translation), "turn" (within ``tol`` of the best rigid
-        fit: the block turned, the mesh moved with it) or None (a new D)."""
+        """Whether D serves the boundary at ``x_now`` (rank 0).
+
+        "keep" (as it is: within ``tol`` of its rigid frame, any translation), "turn" (within
+        ``tol`` of the best rigid fit: the block turned, the mesh moved with it) or None (a
+        new D).
+        """
         q_used, s_used = self._frame
         fitted = self._x_D @ q_used.T
         left = x_now - fitted - (x_now.mean(axis=0) - fitted.mean(axis=0))

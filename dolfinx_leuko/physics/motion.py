@@ -39,9 +39,10 @@ def rotation(reference: np.ndarray, x: np.ndarray, y: np.ndarray) -> float:
 
 
 def change_but_slide(x_new: np.ndarray, x_old: np.ndarray) -> float:
-    """The largest component of the nodal displacements from ``x_old`` (n, 2) once a slide
-    along the wall is removed: the largest |x_new − x_old − (d, 0)| over nodes and both
-    components, d the midrange of the x-displacements (the d that makes the x part smallest).
+    """The largest nodal displacement from ``x_old`` (n, 2), a slide along the wall left out.
+
+    The largest |x_new − x_old − (d, 0)| over nodes and both components, d the midrange of
+    the x-displacements (the d that makes the x part smallest).
 
     A cell slid along the wall (x) meets the same channel flow: the channel is meshed about
     its centroid, so the traction at each material point is unchanged (measured in
@@ -53,8 +54,10 @@ def change_but_slide(x_new: np.ndarray, x_old: np.ndarray) -> float:
 
 
 def rigid_fit(x_old: np.ndarray, x_new: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-    """The rigid motion x ↦ Q (x − c_old) + c_new that best maps ``x_old`` onto ``x_new``
-    (points (n, 2), least squares: Kabsch), and what is left, max_k |x_new,k − that map|.
+    """The rigid motion that best maps ``x_old`` onto ``x_new``, and what is left.
+
+    x ↦ Q (x − c_old) + c_new, points (n, 2), least squares (Kabsch); what is left is
+    max_k |x_new,k − that map| over nodes and components.
 
     Returns (Q (2, 2), the shift c_new − Q c_old, the largest deviation); c are the means.
     """

@@ -281,9 +281,11 @@ class InteriorOperator:
         return self.quality
 
     def move_rigidly(self, q: np.ndarray, shift: np.ndarray) -> None:
-        """Move the mesh by x ↦ q x + shift (q a rotation): the operator of the moved mesh is
-        R D Rᵀ, R = diag(q, ..., q) (Stokes is isotropic, and D does not see a translation);
-        :meth:`fields` turns its data and result accordingly."""
+        """Move the mesh by x ↦ q x + shift (q a rotation).
+
+        The operator of the moved mesh is R D Rᵀ, R = diag(q, ..., q) (Stokes is isotropic,
+        and D does not see a translation); :meth:`fields` turns its data and result alike.
+        """
         x = self.msh.geometry.x
         x[:, :2] = x[:, :2] @ np.asarray(q).T + np.asarray(shift)
         self._turn = np.asarray(q) @ self._turn
