@@ -332,8 +332,7 @@ _KINDS = [
              Key("time", "shape_tol", "quantity", "membrane motion per step",
                  unit="cm", default="20 nm", low=1e-8, high=_of_radius(0.1)),
              Key("time", "flow_tol", "quantity",
-                 "the exterior flow is recomputed when the shape has moved this far (a slide "
-                 "along the wall, which leaves the flow as it is, not counted)",
+                 "the exterior flow is recomputed when the shape has moved this far",
                  unit="cm", default="20 nm", low=1e-9, high=_of_radius(0.1)),
              Key("time", "fields_every", "quantity", "fields written this often",
                  unit="s", default="1 s", low=1e-6, high=1e5),

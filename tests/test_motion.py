@@ -42,32 +42,6 @@ def test_rolling_without_slip_turns_by_distance_over_radius():
         assert theta == pytest.approx(-d / r, abs=1e-12)
 
 
-@pytest.mark.parametrize("alpha", [0.0, 1e-3, 0.4])
-def test_the_motion_that_changes_the_flow_leaves_out_a_slide(alpha):
-    """change_but_slide: a slide along the wall counts nothing, a rise off it in full; a
-    circle of radius r turned by α moves every point by the chord 2 r sin(α/2), slide or not
-    (the largest x or y part of those chords)."""
-    r, n = 1.3, 400
-    phi = np.linspace(-math.pi, math.pi, n, endpoint=False)
-    ring = np.column_stack([r * np.cos(phi), r + r * np.sin(phi)])
-    turned = np.column_stack(_turn(ring[:, 0], ring[:, 1] - r, alpha, (0.0, r)))
-    for slide in (0.0, 2.5):
-        moved = turned + [slide, 0.0]
-        half = phi + 0.5 * alpha  # the chord of point k is normal to this direction
-        chord = 2.0 * r * math.sin(0.5 * alpha) * np.maximum(np.abs(np.sin(half)),
-                                                             np.abs(np.cos(half))).max()
-        assert motion.change_but_slide(moved, ring) == pytest.approx(chord, abs=1e-12)
-        assert motion.change_but_slide(moved + [0.0, 0.01], moved) == pytest.approx(0.01)
-    # a deformation: one point pushed out by h, and the whole slid by 0.7: the midrange of
-    # the x-displacements is 0.7 + (h cos φ)/2, so that point keeps (h cos φ / 2, h sin φ),
-    # the others (h cos φ / 2, 0)
-    h, k = 0.02, 37
-    bumped = ring + [0.7, 0.0]
-    bumped[k] += h * np.array([math.cos(phi[k]), math.sin(phi[k])])
-    expected = max(0.5 * h * abs(math.cos(phi[k])), h * abs(math.sin(phi[k])))
-    assert motion.change_but_slide(bumped, ring) == pytest.approx(expected, rel=1e-9)
-
-
 @pytest.mark.parametrize("alpha", [0.0, 0.3, -2.0])
 def test_rigid_fit_recovers_a_rigid_motion_and_measures_what_is_left(alpha):
     """rigid_fit: a stretched ring turned by α and moved by c is mapped back exactly (Q, c to

@@ -38,21 +38,6 @@ def rotation(reference: np.ndarray, x: np.ndarray, y: np.ndarray) -> float:
     return float(np.angle(z))
 
 
-def change_but_slide(x_new: np.ndarray, x_old: np.ndarray) -> float:
-    """The largest nodal displacement from ``x_old`` (n, 2), a slide along the wall left out.
-
-    The largest |x_new − x_old − (d, 0)| over nodes and both components, d the midrange of
-    the x-displacements (the d that makes the x part smallest).
-
-    A cell slid along the wall (x) meets the same channel flow: the channel is meshed about
-    its centroid, so the traction at each material point is unchanged (measured in
-    tests/test_exterior_flow.py). A rise off the wall, a rotation or a deformation counts.
-    """
-    d = np.asarray(x_new, dtype=float) - np.asarray(x_old, dtype=float)
-    d[:, 0] -= 0.5 * (d[:, 0].max() + d[:, 0].min())
-    return float(np.abs(d).max())
-
-
 def rigid_fit(x_old: np.ndarray, x_new: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     """The rigid motion that best maps ``x_old`` onto ``x_new``, and what is left.
 

@@ -12,8 +12,7 @@
      condensed interior operator (:mod:`dolfinx_leuko.coupling.interior`), the interior mesh
      moved by ALE to the shape at the start of the step and remeshed when its quality drops;
    - the exterior flow recomputed when the shape has moved by more than ``flow_tol`` since
-     the last flow solve, a slide along the wall not counted (its traction lagged,
-     docs/model.md §7.2);
+     the last flow solve (its traction lagged, docs/model.md §7.2);
    - the diagnostics of §2.6 appended to ``history.csv``, a checkpoint every
      ``checkpoint_every`` steps.
    Δt grows by at most 1.5× a step and is limited by the change of N_b (``max_change`` of
@@ -53,7 +52,6 @@ from dolfinx_leuko.io.clock import Clock
 from dolfinx_leuko.io.progress import RunProgress
 from dolfinx_leuko.io.tables import provenance, write_json, write_resolved
 from dolfinx_leuko.log import logger
-from dolfinx_leuko.physics.motion import change_but_slide
 from dolfinx_leuko.physics.peeling_zone import centroid_x
 from dolfinx_leuko.problems.bond_state import BondState, KineticsData, crossing_time
 from dolfinx_leuko.problems.interior_operator import InteriorOperator
@@ -416,12 +414,11 @@ class Adhesion:
     def refresh_exterior(self) -> bool:
         """Recompute the exterior flow if the shape moved by more than ``flow_tol``.
 
-        Measured since the last flow solve, a slide along the wall not counted (it leaves
-        the flow unchanged: :func:`~dolfinx_leuko.physics.motion.change_but_slide`); called
-        after the step's diagnostics, so the new traction acts from the next step.
+        Measured since the last flow solve; called after the step's diagnostics, so the new
+        traction acts from the next step.
         """
         c = time.perf_counter()
-        moved = change_but_slide(self.x_new, self.x_flow)
+        moved = float(np.abs(self.x_new - self.x_flow).max())
         done = moved > self.cfg.flow_tol / self.R
         if done:
             self.update_exterior()
