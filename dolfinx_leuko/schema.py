@@ -301,9 +301,8 @@ _KINDS = [
                  "interior boundary spacing where the shell is fine",
                  unit="cm", default="160 nm", low=1e-7, high=_of_radius(0.5)),
              Key("mesh", "interior_tol", "quantity",
-                 "the interior operator is rebuilt when the membrane has moved this far since, "
-                 "a rigid motion not counted (0: every step)", unit="cm", default="10 nm",
-                 low=0.0, high=_of_radius(0.1)),
+                 "the interior operator is rebuilt when the membrane has moved this far since "
+                 "(0: every step)", unit="cm", default="10 nm", low=0.0, high=_of_radius(0.1)),
              Key("mesh", "margin", "quantity",
                  "fine shell elements this far beyond the contact edges",
                  unit="cm", default="1 um", low=0.0, high=_of_radius(2.0)),

@@ -11,7 +11,7 @@ from mpi4py import MPI
 import numpy as np
 import pytest
 
-from dolfinx_leuko.coupling.interior import RingInterpolation, turn_block
+from dolfinx_leuko.coupling.interior import RingInterpolation
 from dolfinx_leuko.problems.interior_operator import InteriorOperator
 from dolfinx_leuko.runners.adhesion_diagnostics import wall_contact_length
 from dolfinx_leuko.scene import Scene
@@ -98,40 +98,6 @@ def test_interior_ale_move_keeps_the_operator_consistent(disk_operator):
     area, _, _ = polygon_moments(pts)
     v = np.column_stack([x[:, 0], -x[:, 1]]).ravel()
     assert v @ C.matrix @ v == pytest.approx(4.0 * area, rel=1e-11)
-
-
-def test_a_rigidly_moved_interior_has_the_turned_operator():
-    """D of the interior moved by x ↦ q x + c is R D Rᵀ, R = diag(q, ...) (Stokes is
-    isotropic, a translation is not seen), to round-off; the velocity that fields() gives on
-    the moved mesh, for the turned data of an exact Stokes field, is that field turned; and
-    turning PᵀDP is turning D for any P that interpolates x and y alike (the coupled block)."""
-    n = 40
-    s = np.linspace(-math.pi, math.pi, n, endpoint=False)
-    op = InteriorOperator(size=0.2)
-    op.build(s, np.column_stack([1.2 * np.sin(s), -0.9 * np.cos(s)]))
-    D = op.condensed().matrix
-    xb = _nodes(op)
-    xd = op.V.tabulate_dof_coordinates()[:, :2]
-    a = 0.7
-    q = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
-    c = np.array([3.0, -1.0])
-    op.move_rigidly(q, c)
-    # the exact field u = (x², −2xy), p = 2μx of the build frame, seen in the moved frame
-    v = np.column_stack([xb[:, 0] ** 2, -2 * xb[:, 0] * xb[:, 1]]) @ q.T
-    u, _ = op.fields(v.ravel())
-    ue = np.column_stack([xd[:, 0] ** 2, -2 * xd[:, 0] * xd[:, 1]]) @ q.T
-    assert np.abs(u.x.array.reshape(-1, 2) - ue).max() < 1e-10
-    assert np.abs(op.V.tabulate_dof_coordinates()[:, :2] - (xd @ q.T + c)).max() < 1e-13
-    moved = op.condensed().matrix
-    turned = turn_block(D, q)
-    assert np.abs(moved - turned).max() < 1e-11 * np.abs(D).max()
-    assert np.abs(turned - D).max() > 0.1 * np.abs(D).max()  # a real turn
-    rng = np.random.default_rng(1)
-    W = rng.random((len(xb), 7))
-    P = np.kron(W, np.eye(2))  # the same weights for x and y
-    R = np.kron(np.eye(len(xb)), q)
-    assert np.abs(P.T @ R @ D @ R.T @ P - turn_block(P.T @ D @ P, q)).max() < (
-        1e-12 * np.abs(P.T @ D @ P).max())
 
 
 def test_ring_interpolation_is_p2():

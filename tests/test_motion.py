@@ -42,25 +42,6 @@ def test_rolling_without_slip_turns_by_distance_over_radius():
         assert theta == pytest.approx(-d / r, abs=1e-12)
 
 
-@pytest.mark.parametrize("alpha", [0.0, 0.3, -2.0])
-def test_rigid_fit_recovers_a_rigid_motion_and_measures_what_is_left(alpha):
-    """rigid_fit: a stretched ring turned by α and moved by c is mapped back exactly (Q, c to
-    round-off, nothing left); a bump of height h on one point leaves between h/2 and h."""
-    phi, x, y = _ellipse()
-    c = (7.5, 1.2)
-    xr, yr = _turn(x, y, alpha, c)
-    a, b = np.column_stack([x, y]), np.column_stack([xr, yr])
-    q, shift, left = motion.rigid_fit(a, b)
-    ca, sa = math.cos(alpha), math.sin(alpha)
-    assert q == pytest.approx(np.array([[ca, -sa], [sa, ca]]), abs=1e-12)
-    assert shift == pytest.approx(c, abs=1e-12)
-    assert left < 1e-12
-    h = 0.01
-    b[17] += h * (b[17] - c) / np.linalg.norm(b[17] - c)
-    _, _, left = motion.rigid_fit(a, b)
-    assert 0.5 * h <= left <= h
-
-
 def test_crossing_is_exact_for_an_exponential_profile():
     x = np.array([0.0, 0.5])
     N = 2.0 * np.exp(-x / 0.3)

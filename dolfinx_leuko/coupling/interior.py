@@ -28,7 +28,6 @@ from petsc4py import PETSc
 import numpy as np
 
 from dolfinx_leuko.geometry.ring import position
-from dolfinx_leuko.physics.motion import rigid_fit
 from dolfinx_leuko.problems.interior_operator import InteriorOperator
 from dolfinx_leuko.problems.shell import Shell
 
@@ -65,17 +64,6 @@ class RingInterpolation:
         return np.einsum("qj,qjc->qc", w, values[idx])
 
 
-def turn_block(block: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """R B Rᵀ, R = diag(q, ..., q): the block B turned by the rotation q.
-
-    B (2m, 2m) holds (x, y) pairs per node; q (2, 2). The operator of the interior turned
-    rigidly by q.
-    """
-    m = block.shape[0] // 2
-    b = np.einsum("ab,ibjc->iajc", q, block.reshape(m, 2, m, 2))
-    return np.einsum("iajc,dc->iajd", b, q).reshape(2 * m, 2 * m)
-
-
 class ViscousCoupling:
     """The term Pᵀ D P (u − uⁿ)/Δt in the shell's u equations (collective)."""
 
@@ -83,9 +71,7 @@ class ViscousCoupling:
         self.shell = shell
         self.tol = tol  # reuse D while the boundary moved less than this (units R_c)
         self._x_D = None
-        self._frame = (np.eye(2), np.zeros(2))  # D's rigid motion since built: x ↦ q x + s
         self.operator_builds = 0
-        self.operator_turns = 0  # D turned instead of built (begin_step)
         self.comm = shell.comm
         self.interior = interior if self.comm.rank == 0 else None
         self.K: PETSc.Mat | None = None
@@ -116,37 +102,31 @@ class ViscousCoupling:
     def begin_step(self, dt: float) -> dict:
         """Freeze uⁿ, move (or remesh) the interior to x(tⁿ), build Pᵀ D P/Δt.
 
-        D is kept while the membrane has moved less than ``tol`` since D was built, a rigid
-        motion not counted: a translation leaves D as it is, and a rotation q turns it,
-        R D Rᵀ with R = diag(q, ..., q) (Stokes is isotropic). So when only the rigid fit
-        (:func:`~dolfinx_leuko.physics.motion.rigid_fit`) of the boundary stays within
-        ``tol``, the kept block is turned (:func:`turn_block`) and the interior mesh moved
-        rigidly with it, instead of a new D. Returns what the interior did (remeshed,
-        quality, size of D, whether D was reused and whether it was turned).
+        Returns what the interior did (remeshed, quality, size of D).
         """
         shell = self.shell
         self.dt = dt
         self.u_prev = shell.w[0].x.array.copy()
-        info = payload = None
+        info = None
+        payload = None
         u = self.displacement()  # collective
         self._prev_sorted = u
-        action = None
         if self.comm.rank == 0:
             x_of = self.positions(u)
             op = self.interior
             remeshed = False
-            if self._x_D is not None and op.msh is not None:
-                action = self._reuse(x_of(op.boundary_sigma()))
-            if action is not None:
-                payload = (self._cols, self._Kc_used)
+            reuse = (self._x_D is not None and op.msh is not None
+                     and float(np.abs(x_of(op.boundary_sigma()) - self._x_D).max()) < self.tol)
+            if reuse:
+                payload = (self._cols, self._Kc)
                 info = {"remeshed": False, "quality": op.quality, "reused": True,
-                        "turned": action == "turn", "boundary_nodes": len(self._cond.sigma),
-                        "coupled_dofs": len(self._cols), "remeshes": op.remeshes}
-        action = self.comm.bcast(action, root=0)
-        if action == "keep" and self.K is not None:
+                        "boundary_nodes": len(self._cond.sigma), "coupled_dofs": len(self._cols),
+                        "remeshes": op.remeshes}
+        reuse = self.comm.bcast(payload is not None, root=0)
+        if reuse and self.K is not None:
             self.scale = 1.0 / dt  # K and its kept copy T are unchanged: only 1/Δt is new
             return self.comm.bcast(info, root=0)
-        if action is not None:  # D turned, or K rebuilt from the kept block after a restore
+        if reuse:  # after a restore: K rebuilt from the kept block
             cols, Kc = self.comm.bcast(payload, root=0)
             self.coupled_dofs = cols  # the shell dofs P touches (global indices)
             self._build_matrix(cols, Kc)
@@ -158,42 +138,19 @@ class ViscousCoupling:
                 remeshed = True
             cond = op.condensed()
             self._x_D = x_of(op.boundary_sigma())
-            self._frame = (np.eye(2), np.zeros(2))
             self.operator_builds += 1
             cols, Kc = self._condense(cond)
             nb, m = len(cond.sigma), len(cols) // 2
             payload = (cols, Kc)
-            self._cols, self._Kc, self._Kc_used = cols, Kc, Kc
+            self._cols, self._Kc = cols, Kc
             info = {"remeshed": remeshed, "quality": op.quality, "reused": False,
-                    "turned": False, "boundary_nodes": nb,
+                    "boundary_nodes": nb,
                     "coupled_dofs": 2 * m, "remeshes": op.remeshes}
         cols, Kc = self.comm.bcast(payload, root=0)
         self.coupled_dofs = cols  # the shell dofs P touches (global indices)
         self._build_matrix(cols, Kc)
         self.scale = 1.0 / dt
         return self.comm.bcast(info, root=0)
-
-    def _reuse(self, x_now: np.ndarray) -> str | None:
-        """Whether D serves the boundary at ``x_now`` (rank 0).
-
-        "keep" (as it is: within ``tol`` of its rigid frame, any translation), "turn" (within
-        ``tol`` of the best rigid fit: the block turned, the mesh moved with it) or None (a
-        new D).
-        """
-        q_used, s_used = self._frame
-        fitted = self._x_D @ q_used.T
-        left = x_now - fitted - (x_now.mean(axis=0) - fitted.mean(axis=0))
-        if float(np.abs(left).max()) < self.tol:
-            return "keep"
-        q, shift, dev = rigid_fit(self._x_D, x_now)
-        if dev >= self.tol:
-            return None
-        q_step = q @ q_used.T  # from the frame in use to the new one
-        self.interior.move_rigidly(q_step, shift - q_step @ s_used)
-        self._frame = (q, shift)
-        self._Kc_used = turn_block(self._Kc, q)
-        self.operator_turns += 1
-        return "turn"
 
     @property
     def increment(self) -> PETSc.Vec:
@@ -281,8 +238,7 @@ class ViscousCoupling:
         if self.comm.rank != 0 or self._x_D is None:
             return {}
         return {"coupling_x_D": self._x_D, "coupling_Kc": self._Kc,
-                "coupling_builds": self.operator_builds, "coupling_turn": self._frame[0],
-                "coupling_shift": self._frame[1], "coupling_turns": self.operator_turns}
+                "coupling_builds": self.operator_builds}
 
     def restore(self, st: dict) -> None:
         """Put back :meth:`state` (the interior mesh is restored by its own state).
@@ -292,11 +248,6 @@ class ViscousCoupling:
         if self.comm.rank == 0 and "coupling_x_D" in st:
             self._x_D, self._Kc = st["coupling_x_D"], st["coupling_Kc"]
             self.operator_builds = int(st["coupling_builds"])
-            # the rigid frame of the block in use (the restored mesh was moved with it)
-            self._frame = (np.asarray(st.get("coupling_turn", np.eye(2))),
-                           np.asarray(st.get("coupling_shift", np.zeros(2))))
-            self.operator_turns = int(st.get("coupling_turns", 0))
-            self._Kc_used = turn_block(self._Kc, self._frame[0])
             # the columns in this partition's numbering (the checkpoint's may be another's)
             self._cols = self._condense(self.interior.condensed())[0]
 

@@ -295,9 +295,8 @@ class Writer:
             "steps": sim.step,
             "exterior_solves": sim.exterior_solves,
             "interior_remeshes": sim.interior.remeshes if self.comm.rank == 0 else None,
-            # D built anew, and D turned with the cell instead (coupling.interior.begin_step)
+            # the interior operator D built (coupling.interior.begin_step)
             "interior_builds": sim.coupling.operator_builds if self.comm.rank == 0 else None,
-            "interior_turns": sim.coupling.operator_turns if self.comm.rank == 0 else None,
             "time_unit_s": sim.tstar,
             "stopped": stopped,
             **motion_summary(rows, sim),

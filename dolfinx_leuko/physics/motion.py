@@ -38,22 +38,6 @@ def rotation(reference: np.ndarray, x: np.ndarray, y: np.ndarray) -> float:
     return float(np.angle(z))
 
 
-def rigid_fit(x_old: np.ndarray, x_new: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-    """The rigid motion that best maps ``x_old`` onto ``x_new``, and what is left.
-
-    x ↦ Q (x − c_old) + c_new, points (n, 2), least squares (Kabsch); what is left is
-    max_k |x_new,k − that map| over nodes and components.
-
-    Returns (Q (2, 2), the shift c_new − Q c_old, the largest deviation); c are the means.
-    """
-    a, b = np.asarray(x_old, dtype=float), np.asarray(x_new, dtype=float)
-    ca, cb = a.mean(axis=0), b.mean(axis=0)
-    u, _, vt = np.linalg.svd((a - ca).T @ (b - cb))
-    q = (u @ np.diag([1.0, np.sign(np.linalg.det(u @ vt))]) @ vt).T
-    shift = cb - q @ ca
-    return q, shift, float(np.abs(b - (a @ q.T + shift)).max())
-
-
 def unwrap(previous: float | None, angle: float) -> float:
     """``angle`` shifted by a multiple of 2π to within π of ``previous`` (a continuous θ(t))."""
     if previous is None:

@@ -150,7 +150,6 @@ class InteriorOperator:
         self.msh = None
         self.remeshes = 0
         self.quality = 1.0
-        self._turn = np.eye(2)  # the rotation since the last condensed() (move_rigidly)
 
     # -- mesh ------------------------------------------------------------------------------
     def build(self, sigma: np.ndarray, points: np.ndarray) -> None:
@@ -212,7 +211,6 @@ class InteriorOperator:
         ``sigma_in`` is σ at the boundary vertices and NaN inside.
         """
         self._x_in, self._cells_in, self._sigma_in = x_in.copy(), cells_in.copy(), sigma_in
-        self._turn = np.eye(2)
         coord = basix.ufl.element("Lagrange", "triangle", 1, shape=(2,))
         self.msh = msh = dmesh.create_mesh(MPI.COMM_SELF, cells_in, x_in, ufl.Mesh(coord))
         x = msh.geometry.x[:, :2]
@@ -280,20 +278,9 @@ class InteriorOperator:
         self.quality = float(triangle_quality(x[:, :2], self._cells).min())
         return self.quality
 
-    def move_rigidly(self, q: np.ndarray, shift: np.ndarray) -> None:
-        """Move the mesh by x ↦ q x + shift (q a rotation).
-
-        The operator of the moved mesh is R D Rᵀ, R = diag(q, ..., q) (Stokes is isotropic,
-        and D does not see a translation); :meth:`fields` turns its data and result alike.
-        """
-        x = self.msh.geometry.x
-        x[:, :2] = x[:, :2] @ np.asarray(q).T + np.asarray(shift)
-        self._turn = np.asarray(q) @ self._turn
-
     # -- the operator ----------------------------------------------------------------------
     def condensed(self) -> Condensed:
         """D on the current mesh (μ_c = 1)."""
-        self._turn = np.eye(2)
         A, B, c = self._assemble()
         nv = A.shape[0]
         nq = B.shape[0]
@@ -318,18 +305,15 @@ class InteriorOperator:
     def fields(self, boundary_velocity: np.ndarray) -> tuple[fem.Function, fem.Function]:
         """The interior velocity and pressure (zero mean) for boundary data (2 n_b).
 
-        On the mesh of the last :meth:`condensed` call, as moved since by
-        :meth:`move_rigidly`: the data turned back by its rotation q, the velocity turned by q.
+        On the mesh of the last :meth:`condensed` call.
         """
         V, Q = self.V, self.Q
         nv = 2 * V.dofmap.index_map.size_local
-        q = self._turn
-        v = (np.asarray(boundary_velocity).reshape(-1, 2) @ q).ravel()  # qᵀ v per node
         x = np.zeros(nv + Q.dofmap.index_map.size_local + 1)
-        x[self._b] = v
-        x[self._rest] = -self._X @ v
+        x[self._b] = boundary_velocity
+        x[self._rest] = -self._X @ boundary_velocity
         u = fem.Function(V, name="velocity")
         p = fem.Function(Q, name="pressure")
-        u.x.array[:] = (x[:nv].reshape(-1, 2) @ q.T).ravel()
+        u.x.array[:] = x[:nv]
         p.x.array[:] = x[nv:-1]
         return u, p
