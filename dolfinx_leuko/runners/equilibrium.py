@@ -166,7 +166,8 @@ def _fixed_point(shell, flow, hc: float, stress_ratio: float, tol: float, relax:
     aitken = AitkenRelaxation(shell.comm, [shell.fields[n] for n in names], relax)
     frozen = False
     for k in range(max_iterations):
-        x = shell.shape_everywhere()[:, 1:]
+        xs = shell.shape_everywhere()  # (σ, x, y) of the nodes
+        x = xs[:, 1:]
         dx = float(np.abs(x - x_prev).max())
         x_prev = x
         history.append({"iteration": k + 1, "shape_change": dx,
@@ -178,7 +179,7 @@ def _fixed_point(shell, flow, hc: float, stress_ratio: float, tol: float, relax:
             return res, fluid_total, history
         frozen = frozen or (k > 0 and dx < FROZEN_FLOW)
         if frozen:  # the same flow, handed over to the new shape
-            nodes = shell.shape_everywhere()
+            nodes = xs
         else:
             res, nodes = flow_on(k + 2)
         fluid_total = transfer(1.0)
