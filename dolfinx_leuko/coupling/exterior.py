@@ -17,7 +17,6 @@ import scifem
 from dolfinx_leuko.geometry import shapes
 from dolfinx_leuko.problems.exterior_flow import ExteriorFlow
 from dolfinx_leuko.problems.shell import Shell
-from dolfinx_leuko.solvers import SolverError
 
 
 def shell_outline(shell: Shell, h_cut: float) -> tuple[shapes.Outline, np.ndarray]:
@@ -44,9 +43,6 @@ def fluid_traction_on_shell(flow: ExteriorFlow, shell: Shell, nodes: np.ndarray,
     wet = x[:, 1] >= h_cut
     pts = x + 1e-6 * n_out
     vals = scifem.evaluate_function(sig, pts[wet]).reshape(-1, 2, 2)
-    if not np.isfinite(vals).all():  # scifem gives -inf where no cell holds the point
-        raise SolverError(f"{int((~np.isfinite(vals)).any(axis=(1, 2)).sum())} of the "
-                          "shell's nodes lie outside the flow's mesh: no traction there")
     t = np.zeros_like(x)
     t[wet] = np.einsum("nij,nj->ni", vals, n_out[wet])
     tn = np.einsum("ni,ni->n", t, n_out)
@@ -72,11 +68,12 @@ def _project_sigma(points: np.ndarray, s: np.ndarray, x: np.ndarray) -> np.ndarr
     sb = np.where(sb <= sa, sb + 2 * np.pi, sb)
     ab = b - a
     L2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
-    q = np.asarray(points)[:, None, :]  # (points, segments, 2)
-    t = np.clip(np.einsum("psi,si->ps", q - a, ab) / L2, 0.0, 1.0)
-    d = np.linalg.norm(a + t[..., None] * ab - q, axis=2)
-    j = np.argmin(d, axis=1)
-    out = sa[j] + t[np.arange(len(j)), j] * (sb[j] - sa[j])
+    out = np.empty(len(points))
+    for k, q in enumerate(points):
+        t = np.clip(np.einsum("ij,ij->i", q - a, ab) / L2, 0.0, 1.0)
+        d = np.linalg.norm(a + t[:, None] * ab - q, axis=1)
+        j = int(np.argmin(d))
+        out[k] = sa[j] + t[j] * (sb[j] - sa[j])
     return (out + np.pi) % (2 * np.pi) - np.pi
 
 
@@ -249,18 +246,19 @@ def _spread_over_cells(shell: Shell, A: np.ndarray, Bt: np.ndarray, Fw: np.ndarr
     lengths = _cell_lengths(shell)
     follower = _cell_traction_integrals(shell) if over_fields else None
     width = np.maximum(Bt - A, 1e-300)
-    ends = sigma_of(geo.x[geo.dofmap[:ncells, :2], :2])  # (cells, 2): σ of the end vertices
-    ca, cb = ends[:, :1], ends[:, 1:]
-    cb = np.where(cb <= ca, cb + 2 * np.pi, cb)
-    total = np.zeros((ncells, 2))
-    for shift in (0.0, 2 * np.pi, -2 * np.pi):  # the tiles (cells, tiles) each overlaps
-        ov = np.clip(np.minimum(Bt + shift, cb) - np.maximum(A + shift, ca), 0.0, None)
-        total += (ov / width) @ Fw
-    dof = Vf.dofmap.list[:ncells, 0]
     vals = np.zeros((len(field.x.array) // 2, 2))
-    vals[dof] = force_ratio * total
-    if follower is not None:
-        vals[dof] -= follower[dof]
-    vals[dof] /= lengths[dof][:, None]
+    for c in range(ncells):
+        ca, cb = sigma_of(geo.x[geo.dofmap[c][:2], :2])
+        if cb <= ca:
+            cb += 2 * np.pi
+        total = np.zeros(2)
+        for shift in (0.0, 2 * np.pi, -2 * np.pi):
+            ov = np.clip(np.minimum(Bt + shift, cb) - np.maximum(A + shift, ca), 0.0, None)
+            total += (Fw * (ov / width)[:, None]).sum(axis=0)
+        dof = Vf.dofmap.cell_dofs(c)[0]
+        vals[dof] = force_ratio * total
+        if follower is not None:
+            vals[dof] -= follower[dof]
+        vals[dof] /= lengths[dof]
     field.x.array[:] = vals.ravel()
     field.x.scatter_forward()

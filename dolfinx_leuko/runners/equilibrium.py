@@ -7,8 +7,7 @@ Shell ↔ exterior flow are iterated to a fixed point on the shape: the flow aro
 shape gives the fluid traction (:mod:`dolfinx_leuko.coupling.exterior`), the shell with the bonds
 finds its equilibrium under it, and so on until the shape moves by less than ``tol``. The
 traction is ramped in over the first iterations and under-relaxed (Aitken's factor, from
-``relax`` at the first iteration). Below a change of :data:`FROZEN_FLOW` per iteration the
-flow is kept (a new channel mesh per iteration makes the map noisy at that level).
+``relax`` at the first iteration).
 
 Scene tables: ``[shape] contact_length`` (default ``parameters.initial_contact_length``);
 ``[mesh] level`` (exterior flow), ``edge`` (shell elements at the contact edges, default
@@ -94,17 +93,6 @@ def _result(shell, setup, flow, res, history, fluid, stress_ratio, applied: bool
             "stress_ratio": stress_ratio}
 
 
-# Below this change of the shape per iteration (units of R_c) the flow is not solved again:
-# gmsh meshes outlines that differ by ~1e-7 R_c into different meshes (1421 to 1425 cells for
-# a 2 µm contact at 3 dyn/cm², exterior level 0), whose tractions move the shape by ~3e-6 R_c,
-# so that with a new mesh at every iteration the fixed point wanders at that level instead of
-# reaching a tolerance of 1e-8 R_c. Below it the shell is iterated under the last flow, handed
-# over again to each new shape (its traction sampled at the new nodes, its nodal forces
-# spread: the resultant stays the flow's own). Handing over the nodal forces alone, the
-# traction fields kept, is unstable (at 9 dyn/cm² the change grew by 1.22 per iteration).
-FROZEN_FLOW = 1e-6
-
-
 class AitkenRelaxation:
     """Aitken's dynamic relaxation factor of a fixed-point iteration y ← y + ω (G(y) − y).
 
@@ -134,9 +122,7 @@ def _fixed_point(shell, flow, hc: float, stress_ratio: float, tol: float, relax:
                  max_iterations: int, log) -> tuple:
     """The shell under the flow around its shape, iterated until the shape stops moving.
 
-    Once an iteration moves the shape by less than :data:`FROZEN_FLOW`, the flow of the last
-    shape is kept and only handed over again to each new shape. Returns the last flow
-    result, the fluid force handed over and the iteration history.
+    Returns the last flow result, the fluid force handed over and the iteration history.
     """
     force_ratio = stress_ratio  # τ_w R_c (force per width) in units of B/R_c²
     names = FLUID_FIELDS
@@ -164,24 +150,17 @@ def _fixed_point(shell, flow, hc: float, stress_ratio: float, tol: float, relax:
     # 2. fixed point on the shape: flow around the current shape, shell under it
     old = [shell.fields[n].x.array.copy() for n in names]
     aitken = AitkenRelaxation(shell.comm, [shell.fields[n] for n in names], relax)
-    frozen = False
     for k in range(max_iterations):
-        xs = shell.shape_everywhere()  # (σ, x, y) of the nodes
-        x = xs[:, 1:]
+        x = shell.shape_everywhere()[:, 1:]
         dx = float(np.abs(x - x_prev).max())
         x_prev = x
         history.append({"iteration": k + 1, "shape_change": dx,
-                        "drag_volume_method": res.fx, "newton": shell.last.iterations,
-                        "flow_solved": not frozen})
+                        "drag_volume_method": res.fx, "newton": shell.last.iterations})
         if log is not None:
             log(history[-1])
         if k > 0 and dx < tol:
             return res, fluid_total, history
-        frozen = frozen or (k > 0 and dx < FROZEN_FLOW)
-        if frozen:  # the same flow, handed over to the new shape
-            nodes = xs
-        else:
-            res, nodes = flow_on(k + 2)
+        res, nodes = flow_on(k + 2)
         fluid_total = transfer(1.0)
         # near the fixed point: no relaxation, and the correction matched to the final
         # shape, so that the resultant handed over is the flow's to round-off
