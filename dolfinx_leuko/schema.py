@@ -345,7 +345,10 @@ _KINDS = [
              shared("solver.relax", default=0.7),
              shared("solver.rate_law"),
              Key("output", "checkpoint_every", "int", "a checkpoint every this many steps",
-                 default=10, low=1)),
+                 default=10, low=1),
+             Key("output", "figures", "choice",
+                 "the PNG figures and renders (false: the tables, fields, checkpoints and "
+                 "summary only)", choices=(True, False), default=True)),
          model=True, checks=(BONDED_H_CUT, LIGANDS_UNDER_CONTACT)),
     Kind("peel", "dolfinx_leuko.runners.peel",
          "no flow: the adhered ring pulled off the wall", _kind_keys(

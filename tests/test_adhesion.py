@@ -251,12 +251,18 @@ def test_a_cell_rolls_off_the_end_of_the_ligands(tmp_path):
 
     end, edge = 0.35, 0.04  # µm
     scene = tmp_path / "s.toml"
+    # coarse in time and in the flow's and interior's updates (the rolling is what is
+    # tested, not its accuracy): 316 steps, 30 flow solves, 56 interior builds instead of
+    # 422, 57 and 107 with max_log_change 0.3 and the default tolerances; t_p 0.4 %, t_e
+    # 0.7 % and the displacements 0.1 % from those
     scene.write_text('kind = "adhesion"\nname = "off"\n[parameters]\n'
                      'initial_contact_length = "0.6 um"\n'
                      f'[wall]\nligand_end = "{end} um"\n'
                      f'[mesh]\nedge = "{1e3 * edge:g} nm"\nmargin = "0.6 um"\n'
-                     '[time]\nend = "10 s"\nfirst_step = "0.01 s"\nmax_log_change = 0.3\n'
-                     f'max_steps = 800\n[solver]\ntol = {T0_TOL}\n')
+                     'interior_tol = "20 nm"\n'
+                     '[time]\nend = "10 s"\nfirst_step = "0.01 s"\nmax_log_change = 0.6\n'
+                     'flow_tol = "40 nm"\n'
+                     f'max_steps = 800\n[solver]\ntol = {T0_TOL}\n[output]\nfigures = false\n')
     r = subprocess.run([sys.executable, "-m", "dolfinx_leuko", "run", str(scene), "--out",
                         "out", "-q"], capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode == 0, r.stderr[-2000:]
@@ -304,7 +310,7 @@ def test_resume_gives_the_same_run(tmp_path, kinetics):
     scene = tmp_path / "s.toml"
     scene.write_text('kind = "adhesion"\nname = "r"\n[shape]\ncontact_length = "1.5 um"\n'
                      '[mesh]\nedge = "40 nm"\nmargin = "0.3 um"\n[time]\nfirst_step = "0.01 s"'
-                     f'\nmax_steps = 10\nkinetics = "{kinetics}"\n')
+                     f'\nmax_steps = 10\nkinetics = "{kinetics}"\n[output]\nfigures = false\n')
 
     def leuko(*args):
         r = subprocess.run([sys.executable, "-m", "dolfinx_leuko", "run", *args],
@@ -316,6 +322,7 @@ def test_resume_gives_the_same_run(tmp_path, kinetics):
     leuko("--resume", "part", "--set", "time.max_steps=10")
     import csv
 
+    assert not list((tmp_path / "full").glob("*.png"))  # output.figures = false
     full = list(csv.DictReader(open(tmp_path / "full" / "history.csv")))
     part = list(csv.DictReader(open(tmp_path / "part" / "history.csv")))
     assert len(full) == len(part) == 11

@@ -14,7 +14,7 @@ SCENE = ('kind = "adhesion"\nname = "ck"\n[shape]\ncontact_length = "1.5 um"\n'
          '[mesh]\nedge = "40 nm"\nmargin = "0.3 um"\n'
          '[time]\nfirst_step = "0.005 s"\nend = "0.01 s"\nfields_every = "1 s"\n'
          # t0 to 4 pm, as the tiny studies: both resumes start from one checkpoint
-         '[solver]\ntol = 1e-6\n')
+         '[solver]\ntol = 1e-6\n[output]\nfigures = false\n')
 
 
 @pytest.mark.parallel

@@ -233,7 +233,8 @@ def test_paper_rotation_makes_the_cytoplasm_viscosity_irrelevant(tmp_path):
                                   f"parameters.cytoplasm_viscosity={mu}",
                                   'shape.contact_length="1.5 um"', 'mesh.edge="40 nm"',
                                   'mesh.margin="0.3 um"', "time.max_steps=3",
-                                  'time.first_step="0.01 s"', 'time.fields_every="10 s"'])
+                                  'time.first_step="0.01 s"', 'time.fields_every="10 s"',
+                                  "output.figures=false"])
         summary = adhesion.run(scene, f"{out}/mu{mu:g}", comm)
         rows.append(summary)
         assert summary["force_balance_residual_max"] < 1e-6

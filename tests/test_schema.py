@@ -30,7 +30,7 @@ DEFAULTS = {
                      max_log_change=0.1, kinetics="explicit", shape_tol=2e-6, flow_tol=2e-6,
                      fields_every=1.0, max_steps=5000, detach_stretch=0.8, tol=1e-8,
                      relax=0.7, rate_law="dembo",
-                     checkpoint_every=10),
+                     checkpoint_every=10, figures=True),
     "peel": dict(contact_length=L_C0, pull=2e-3, repulsion_stiffness=1e6, edge=2e-6,
                  end=30.0, max_change=0.02, max_step=0.05, detach_stretch=1.0,
                  rate_law="dembo"),

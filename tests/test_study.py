@@ -94,10 +94,10 @@ TINY = {
     # solver.tol: the t0 fixed point to 4 pm, not 0.04 pm (below ~1e-6 R_c the shape change
     # it tests is the noise of the remeshed exterior flow, and the iterations only wait for a
     # lucky one: 29 instead of 8 for the soft cell of fig11a); every row's balance laws are
-    # still checked at every step
+    # still checked at every step; output.figures: the study's figures, not each row's
     "adhesion": ['shape.contact_length="1.5 um"', 'mesh.edge="40 nm"', 'mesh.margin="0.3 um"',
                  "time.max_steps=3", 'time.first_step="0.01 s"', 'time.fields_every="10 s"',
-                 "solver.tol=1e-6"],
+                 "solver.tol=1e-6", "output.figures=false"],
 }
 STUDIES = sorted((Path(__file__).resolve().parent.parent / "studies").glob("*.toml"))
 

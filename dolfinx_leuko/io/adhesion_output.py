@@ -35,9 +35,10 @@ class Writer:
     """Writes what the adhesion run produces; rank 0 keeps the shapes and profiles."""
 
     def __init__(self, out: Path, sim, comm, fields_every: float = 1.0,
-                 name: str | None = None):
+                 name: str | None = None, figures: bool = True):
         self.out, self.comm, self.sim = Path(out), comm, sim
         self.name = name  # the scene's, for the titles
+        self.figures = figures  # output.figures: the PNGs (renders and plots) or none
         self._t0_rendered = False
         self.rows: list[dict] = []
         self.snapshots: list[tuple] = []  # (t, shape, (σ, N, y)) per step, rank 0
@@ -194,7 +195,7 @@ class Writer:
         """
         first = not self._t0_rendered  # the first fields of the run: t0
         name = "tp" if label == "tp" else "t0" if first and label != "end" else None
-        if name is None:
+        if name is None or not self.figures:
             return
         if name == "t0":
             self._t0_rendered = True
@@ -305,8 +306,11 @@ class Writer:
 
     def plots(self) -> dict:
         """Fig 4a-like shapes, Fig 9-like time courses, Fig 8-like peeling-zone profiles
-        (rank 0); returns what each figure drew (:func:`adhesion_plots.plot_all`).
+        (rank 0); returns what each figure drew (:func:`adhesion_plots.plot_all`), nothing
+        with ``output.figures = false``.
         """
+        if not self.figures:
+            return {}
         from dolfinx_leuko.io.adhesion_plots import plot_all, title_of
 
         return plot_all(self.out, self.rows, self.snapshots, self.sim,
