@@ -81,8 +81,8 @@ def test_one_peeling_zone_rule_for_equilibrium_and_adhesion(tmp_path):
     state["shell"].destroy()
     state["flow"].flow.destroy()
     out = comm.bcast(str(tmp_path) if comm.rank == 0 else None, root=0)
-    run = adhesion.run(load_scene(None, ["time.max_steps=1", 'time.fields_every="10 s"']),
-                       out, comm)
+    run = adhesion.run(load_scene(None, ["time.max_steps=1", 'time.fields_every="10 s"',
+                                         "output.figures=false"]), out, comm)
     assert run["contact_length_t0_um"] == pytest.approx(eq["contact_length_um"], rel=1e-6)
     assert run["peeling_zone_ratio_t0"] == pytest.approx(eq["tension_zone_ratio"], rel=0.01)
 

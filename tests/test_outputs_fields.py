@@ -16,7 +16,8 @@ pytestmark = pytest.mark.xdist_group("outputs_fields")
 
 SCENE = ('kind = "adhesion"\nname = "f"\n[shape]\ncontact_length = "1.5 um"\n'
          '[mesh]\nedge = "40 nm"\nmargin = "0.3 um"\n'
-         '[time]\nfirst_step = "0.01 s"\nend = "0.02 s"\nfields_every = "0.005 s"\n')
+         '[time]\nfirst_step = "0.01 s"\nend = "0.02 s"\nfields_every = "0.005 s"\n'
+         '[output]\nfigures = false\n')  # the tables and fields tested here, no PNG
 
 
 @pytest.fixture(scope="module")

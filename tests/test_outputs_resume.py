@@ -133,7 +133,8 @@ def test_a_signal_writes_a_checkpoint_and_says_how_to_resume(tmp_path, sig):
 
     import pandas as pd
 
-    (tmp_path / "s.toml").write_text(SCENE.replace('end = "0.02 s"', 'end = "5 s"'))
+    (tmp_path / "s.toml").write_text(SCENE.replace('end = "0.02 s"', 'end = "5 s"')
+                                     + '[output]\nfigures = false\n')  # no t0 render first
     p = subprocess.Popen([sys.executable, "-m", "dolfinx_leuko", "run", "s.toml", "--out",
                           "run"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True)
