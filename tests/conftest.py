@@ -1,4 +1,5 @@
-"""Pytest configuration: on MPI ranks other than 0 the report goes to a log file."""
+"""Pytest configuration: on MPI ranks other than 0 the report goes to a log file; the tests
+marked ``slow`` run first."""
 
 import os
 import sys
@@ -16,6 +17,13 @@ def pytest_configure(config):
         reporter = config.pluginmanager.get_plugin("terminalreporter")
         if reporter is not None:
             reporter._tw._file = log
+
+
+def pytest_collection_modifyitems(items):
+    """The ``slow`` tests first (in their order), so that the two pytest-xdist processes of
+    ./leuko test are not left with one long test each at the end (a stable sort: every
+    process and rank collects the same order)."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
 
 
 @pytest.fixture

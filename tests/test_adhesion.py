@@ -239,6 +239,7 @@ def test_no_bond_forms_beyond_the_ligands():
                                                             abs=1e-3)
 
 
+@pytest.mark.slow
 def test_a_cell_rolls_off_the_end_of_the_ligands(tmp_path):
     """A 0.6 µm t0 contact on a wall whose ligands end 0.35 µm downstream of its middle: the
     leading edge cannot pass the end, the trailing bonds break after t_p, and the cell comes
@@ -300,6 +301,7 @@ def test_adhesion_serial_equals_parallel():
         assert ra["rotation_deg"] == pytest.approx(rb["rotation_deg"], abs=1e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kinetics", ["explicit", "midpoint"])
 def test_resume_gives_the_same_run(tmp_path, kinetics):
     """A run stopped after 5 steps and resumed from its checkpoint follows the same path as
@@ -355,6 +357,7 @@ def _peeling_time(tau_w, K_ts=3.96):
     return sim.t_p, bonded, wall
 
 
+@pytest.mark.slow
 def test_peeling_time_trends():
     """The paper's trends: t_p falls as τ_w rises and as K_ts falls (a faster slip bond);
     the contact at t_p, bonded and touching the wall, grows with τ_w (Fig 9b)."""

@@ -65,6 +65,7 @@ def test_drag_scene_on_the_equilibrium_shape(tmp_path):
     assert drag["drag_force_dyn"] == pytest.approx(eq["drag_force_dyn"], rel=1e-3)
 
 
+@pytest.mark.slow
 def test_one_peeling_zone_rule_for_equilibrium_and_adhesion(tmp_path):
     """The t0 state gives one δ/L_c whether the equilibrium scene or the adhesion scene
     reports it (one rule, physics/peeling_zone.py: along the wall, from the trailing end of

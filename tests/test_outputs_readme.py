@@ -18,6 +18,7 @@ def snippet() -> str:
 
 
 @pytest.mark.skipif(MPI.COMM_WORLD.size > 1, reason="serial (one folder)")
+@pytest.mark.slow
 def test_from_python_snippet(tmp_path, monkeypatch, capsys):
     code = snippet()
     assert "load_scene(None, overrides)" in code

@@ -67,6 +67,7 @@ def test_resume_of_a_finished_run_changes_nothing(finished):
         assert (is_finished(full, st, sc.resolved(), MPI.COMM_SELF) is not None) is done, sets
 
 
+@pytest.mark.slow
 def test_resumed_plots_are_those_of_the_whole_run(tmp_path, monkeypatch):
     """Stopped after 2 steps and resumed to the same end: shapes.png and peeling_zone.png
     draw the same states with the same labels as the run that was not stopped (t0 = 0 s, not

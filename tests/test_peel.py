@@ -31,6 +31,7 @@ def mean_speeds(h):
     return level_set, eq11, e[t > h.first_rupture]
 
 
+@pytest.mark.slow
 def test_peeling_front():
     # the peel scene's zone elements (20 nm) and step limit, and both refined by √2
     coarse = run(MPI.COMM_WORLD, 2e-6, 0.02)
@@ -50,6 +51,7 @@ def test_peeling_front():
     assert v11 == pytest.approx(ls, rel=0.01)
 
 
+@pytest.mark.slow
 def test_detachment_is_the_runaway():
     # 0.25 dyn/cm pulls the ring off (scenes/peel.toml); coarse zone (40 nm) and steps
     # (max_change 0.06: 2793 steps instead of 4169 at 0.04, the detachment time 0.27 % later)
