@@ -215,13 +215,9 @@ class BlockNewton:
     :meth:`_forcing`, no tighter than ``linear_rtol``). A
     GMRES solve that has not converged in ``reuse_its`` iterations is replaced by a direct
     solve with a fresh factorisation, and one that needed more than half of them asks for a
-    fresh one at the next iteration, as does a step on an old factor that raised ‖F‖
-    tenfold (where the Jacobian is nearly singular, e.g. a buckled ring's free rotation,
-    GMRES to a loose forcing term is no Newton step: without this the ring of
-    ``tests/test_shell.py::test_post_buckling_to_contact_flaherty_keller_rubinow`` cycled for
-    40 iterations or converged, depending on the process). A fresh factorisation is applied
-    directly, as without reuse. The Newton iteration and its tests are those of
-    :func:`_newton_loop`, so the answer is the same to the Newton tolerance.
+    fresh one at the next iteration. A fresh factorisation is applied directly, as without
+    reuse. The Newton iteration and its tests are those of :func:`_newton_loop`, so the
+    answer is the same to the Newton tolerance.
     """
 
     def __init__(self, residuals: list, jacobians: list[list], functions: list[fem.Function],
@@ -340,18 +336,8 @@ class BlockNewton:
                 xmax = max(xmax, float(np.abs(f.x.array[:n]).max()) if n else 0.0)
             return self.comm.allreduce(xmax, op=MPI.MAX)
 
-        last = [None]
-
-        def on_iterate(it, norm):
-            # a step on an old factor that raised ‖F‖ tenfold (a nearly singular Jacobian,
-            # e.g. a buckle's free rotation, where GMRES to a loose forcing term is not a
-            # Newton step): the next linear solve factorises afresh
-            if last[0] is not None and norm > 10.0 * last[0] and self.reuse_factor:
-                self.fresh = True
-            last[0] = norm
-
         return _newton_loop(assemble_residual, assemble_jacobian, update, b, self.dx, self.ksp,
-                            rtol, atol, stol, max_it, max_step, context, on_iterate=on_iterate,
+                            rtol, atol, stol, max_it, max_step, context,
                             stall_atol=stall_atol, linear=self._linear)
 
     def destroy(self) -> None:

@@ -179,7 +179,13 @@ def follow_to_contact(shell: Shell, steps: int = 40, final_area: float = 0.2,
     tolerance asked, holds it elongated along x. The contact area is located by
     regula falsi on the gap; the pressure there is −p (p the area multiplier). Flaherty,
     Keller & Rubinow (1972): first contact at P = p R³/B = 5.2469 (inextensible ring).
+
+    Every Newton step is a direct solve (no old factor preconditioning GMRES): the buckle's
+    rotation is held only by the orientation load, so the Jacobian is nearly singular, and
+    GMRES steps to a loose forcing term made Newton cycle for 40 iterations in some
+    processes and not in others.
     """
+    shell.newton.reuse_factor = False
     shell.constants["area_on"].value = 1.0
     shell.constants["p_ext"].value = 0.0
     shell.fields["traction_n"].x.array[:] = 0.0
