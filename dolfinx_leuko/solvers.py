@@ -20,6 +20,26 @@ from dolfinx import fem
 
 from dolfinx_leuko.block_assembly import BlockAssembler
 
+
+def _orthogonalise_reproducibly() -> None:
+    """GMRES's Gram–Schmidt (VecMDot, VecMAXPY) by PETSc's own loops, not by BLAS gemv.
+
+    With gemv (OpenBLAS) two processes solving one system with the same matrix, factor and
+    right-hand side got solutions that differ at round-off (the order of the sums follows
+    where the vectors lie in memory), and the t0 fixed point, which remeshes the channel at
+    every iteration, made different t0 states of that (docs/model.md §7.1). Set before the
+    first vector is made (this module is imported by every solver); a user's own
+    ``-vec_mdot_use_gemv`` or ``-vec_maxpy_use_gemv`` wins.
+    """
+    opts = PETSc.Options()
+    for name in ("vec_mdot_use_gemv", "vec_maxpy_use_gemv"):
+        if not opts.hasName(name):
+            opts[name] = 0
+        opts.getBool(name)  # read once: no "unused option" warning from a process without GMRES
+
+
+_orthogonalise_reproducibly()
+
 _KSP_REASONS = {v: k for k, v in PETSc.KSP.ConvergedReason.__dict__.items()
                 if isinstance(v, int)}
 

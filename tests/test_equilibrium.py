@@ -111,3 +111,27 @@ def test_aitken_relaxation_solves_a_linear_fixed_point():
     assert omegas[0] == 0.7
     assert omegas[1] == pytest.approx(1.0 / (1.0 - m), rel=1e-12)
     assert np.abs(y - exact).max() < 1e-12
+
+
+def test_two_processes_reach_the_same_t0_bit_for_bit(tmp_path, repo):
+    """The same scene run by two processes gives the same numbers, bit for bit: GMRES's
+    Gram–Schmidt by PETSc's loops, not BLAS gemv (solvers.py::_orthogonalise_reproducibly;
+    with gemv three runs of this scene gave three drags, 1e-7 apart)."""
+    if MPI.COMM_WORLD.size > 1:
+        pytest.skip("serial (runs subprocesses)")
+    import json
+    import subprocess
+    import sys
+
+    runs = []
+    for name in ("a", "b"):
+        r = subprocess.run([sys.executable, "-m", "dolfinx_leuko", "run",
+                            f"{repo}/scenes/equilibrium.toml", "--out", name, "-q",
+                            "--set", "mesh.level=0", "--set", 'mesh.edge="40 nm"',
+                            "--set", "solver.tol=1e-6"],
+                           capture_output=True, text=True, cwd=tmp_path)
+        assert r.returncode == 0, r.stderr[-2000:]
+        s = json.loads((tmp_path / name / "summary.json").read_text())
+        runs.append({k: v for k, v in s.items()
+                     if k not in ("wall_time_s", "cpu_time_s", "provenance")})
+    assert runs[0] == runs[1]
