@@ -91,13 +91,14 @@ def test_study_rows_and_failures(tmp_path_factory):
 TINY = {
     "drag": ["mesh.level=0"],
     "equilibrium": ["mesh.level=0", 'mesh.edge="40 nm"', "solver.tol=1e-6"],
-    # solver.tol: the t0 fixed point to 4 pm, not 0.04 pm (below ~1e-6 R_c the shape change
-    # it tests is the noise of the remeshed exterior flow, and the iterations only wait for a
-    # lucky one: 29 instead of 8 for the soft cell of fig11a); every row's balance laws are
-    # still checked at every step; output.figures: the study's figures, not each row's
+    # solver.tol: the t0 fixed point to 40 pm, not 0.04 pm (below a few 1e-6 R_c the shape
+    # change it tests is the noise of the remeshed exterior flow, and the iterations only wait
+    # for a lucky one: 29 instead of 8 for the soft cell of fig11a at 1e-6, 19 instead of 11
+    # at 15 dyn/cm² in rolling_states); every row's balance laws are still checked at every
+    # step; output.figures: the study's figures, not each row's
     "adhesion": ['shape.contact_length="1.5 um"', 'mesh.edge="40 nm"', 'mesh.margin="0.3 um"',
                  "time.max_steps=3", 'time.first_step="0.01 s"', 'time.fields_every="10 s"',
-                 "solver.tol=1e-6", "output.figures=false"],
+                 "solver.tol=1e-5", "output.figures=false"],
 }
 STUDIES = sorted((Path(__file__).resolve().parent.parent / "studies").glob("*.toml"))
 
