@@ -25,8 +25,8 @@ def _orthogonalise_reproducibly() -> None:
     """GMRES's Gram–Schmidt (VecMDot, VecMAXPY) by PETSc's own loops, not by BLAS gemv.
 
     With gemv (OpenBLAS) two processes solving one system with the same matrix, factor and
-    right-hand side got solutions that differ at round-off (the order of the sums follows
-    where the vectors lie in memory), and the t0 fixed point, which remeshes the channel at
+    right-hand side got solutions that differ at round-off (presumably the order of its sums
+    follows where the vectors lie in memory), and the t0 fixed point, which remeshes the channel at
     every iteration, made different t0 states of that (docs/model.md §7.1). Set before the
     first vector is made (this module is imported by every solver); a user's own
     ``-vec_mdot_use_gemv`` or ``-vec_maxpy_use_gemv`` wins.

@@ -468,8 +468,7 @@ def run(scene: Scene, out_dir: Path, comm, resume: Path | None = None) -> dict:
     model = cfg.model
     sim = _t0_state(scene, p, cfg, out_dir, comm)
     try:  # the PETSc objects are freed however the run ends
-        writer = out_io.Writer(out_dir, sim, comm, fields_every=cfg.fields_every, name=scene.name,
-                               figures=cfg.figures)
+        writer = out_io.Writer(out_dir, sim, comm, cfg.fields_every, scene.name, cfg.figures)
         _first_record(sim, writer, model, resume, st, functions)
         stopped = _iterate(sim, cfg, writer)
         return _post_process(sim, writer, scene, p, cfg, model, out_dir, stopped, clock)
