@@ -327,7 +327,7 @@ _KINDS = [
              Key("time", "kinetics", "choice",
                  "the stretch a step's bond kinetics see: 'explicit' (at the start of the "
                  "step, first order) or 'midpoint' (predicted at its middle, second order)",
-                 choices=("explicit", "midpoint"), default="explicit"),
+                 choices=("explicit", "midpoint"), default="midpoint"),
              Key("time", "shape_tol", "quantity", "membrane motion per step",
                  unit="cm", default="20 nm", low=1e-8, high=_of_radius(0.1)),
              Key("time", "flow_tol", "quantity",

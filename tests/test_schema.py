@@ -27,7 +27,7 @@ DEFAULTS = {
                      margin=1e-4, ligand_end=None, end=None, limit=None, onset_from=None,
                      after_peeling=1.0,
                      first_step=1e-3, min_step=1e-6, max_step=0.2, max_change=0.02,
-                     max_log_change=0.1, kinetics="explicit", shape_tol=2e-6, flow_tol=2e-6,
+                     max_log_change=0.1, kinetics="midpoint", shape_tol=2e-6, flow_tol=2e-6,
                      fields_every=1.0, max_steps=5000, detach_stretch=0.8, tol=1e-8,
                      relax=0.7, rate_law="dembo",
                      checkpoint_every=10, figures=True),
