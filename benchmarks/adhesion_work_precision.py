@@ -19,7 +19,10 @@ the reference.
 (a git revision, checked out as a worktree under ``DIR/old-tree``, or a folder that holds
 one), so that the ratio of CPU times at equal error is measured side by side. ``--set`` items
 go to both codes' runs, ``--new-set`` items to this code's only (an option the old code does
-not have, e.g. ``time.kinetics=midpoint``).
+not have, e.g. ``time.kinetics=explicit``: this code with the kinetics of a code before it).
+``speedup_at_equal_error``: the smallest CPU ratio old/new at equal t_p error over the levels
+whose error lies on the old curve (interpolated log-log); ``speedup_at_least``: for the levels
+more accurate than the old code's best, the ratio to that best (a lower bound).
 Writes ``DIR/adhesion_work_precision.{md,json,png}`` (after each level: the levels so far,
 the finest of them the reference); each run keeps its folder under
 ``DIR/runs/``.
@@ -178,6 +181,20 @@ def speedup(new: list[dict], old: list[dict]) -> float | None:
     return min(out) if out else None
 
 
+def speedup_bounds(new: list[dict], old: list[dict]) -> list[dict]:
+    """The levels of this code more accurate in t_p than every old level: for each, CPU of
+    the old level with the smallest error over its CPU, a lower bound of the ratio at equal
+    error (the old code would need a finer level than it ran)."""
+    old = [r for r in old if r.get("tp_error") not in (None, 0.0)]
+    if not old:
+        return []
+    best = min(old, key=lambda r: r["tp_error"])
+    return [{"level": r["label"], "tp_error": r["tp_error"], "old_level": best["label"],
+             "old_tp_error": best["tp_error"], "at_least": best["cpu_time_s"] / r["cpu_time_s"]}
+            for r in new if r.get("tp_error") not in (None, 0.0)
+            and r["tp_error"] <= best["tp_error"]]
+
+
 COLUMNS = [("code", "code"), ("level", "label"), ("steps", "steps"),
            ("t_p (s)", ("tp", ".5f")), ("L_c(t_p) (µm)", ("lc", ".4f")),
            ("H_c/W_c(t_p)", ("hw", ".4f")), ("t_p error", ("tp_error", ".1e")),
@@ -195,13 +212,13 @@ def plot(doc: dict, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(5.5, 4))
     for name, rows, style in (("this code", doc["levels"], "o-"),
                               ("old", doc.get("old", {}).get("levels", []), "s--")):
-        pts = [(r["cpu_time_s"], r["tp_error"], r["level"]) for r in rows
+        pts = [(r["cpu_time_s"], r["tp_error"], r["label"]) for r in rows
                if r.get("tp_error")]
         if not pts:
             continue
         ax.loglog([p[0] for p in pts], [p[1] for p in pts], style, label=name)
         for c, e, k in pts:
-            if k == doc["default_level"]:
+            if k == doc["default_level"]:  # the label, e.g. "L1"
                 ax.plot(c, e, "k*", ms=12)
     ax.set_xlabel("CPU time (s)")
     ax.set_ylabel("relative error of t_p")
@@ -252,6 +269,7 @@ def write(rows: dict[str, list[dict]], args, out: Path) -> None:
     if "old" in doc:
         errors(doc["old"]["levels"], ref)
         doc["speedup_at_equal_error"] = speedup(doc["levels"], doc["old"]["levels"])
+        doc["speedup_at_least"] = speedup_bounds(doc["levels"], doc["old"]["levels"])
         doc["cpu_ratio_old_new_per_level"] = [
             o["cpu_time_s"] / n["cpu_time_s"]
             for n, o in zip(doc["levels"], doc["old"]["levels"])]
@@ -266,10 +284,14 @@ def write(rows: dict[str, list[dict]], args, out: Path) -> None:
         lines += ["", "CPU old/new per level: "
                   + ", ".join(f"{x:.2f}" for x in doc["cpu_ratio_old_new_per_level"])
                   + f"; at equal t_p error: {bench.fmt(doc['speedup_at_equal_error'], '.2f')}"]
+        lines += [f"{b['level']} (t_p error {b['tp_error']:.1e}) is more accurate than the old "
+                  f"code's best, {b['old_level']} ({b['old_tp_error']:.1e}): at equal error "
+                  f"at least {b['at_least']:.2f}× faster" for b in doc["speedup_at_least"]]
     bench.write_markdown(out / "adhesion_work_precision.md", lines)
     bench.write_json(out / "adhesion_work_precision.json", doc)
     bench.write_json(args.json, doc)
     plot(doc, out / "adhesion_work_precision.png")
+
 
 if __name__ == "__main__":
     main()
