@@ -12,9 +12,9 @@
 from __future__ import annotations
 
 import numpy as np
-import scifem
 
 from dolfinx_leuko.geometry import shapes
+from dolfinx_leuko.point_values import evaluate_function
 from dolfinx_leuko.problems.exterior_flow import ExteriorFlow
 from dolfinx_leuko.problems.shell import Shell
 
@@ -42,7 +42,7 @@ def fluid_traction_on_shell(flow: ExteriorFlow, shell: Shell, nodes: np.ndarray,
     n_out = np.column_stack([tang[:, 1], -tang[:, 0]])
     wet = x[:, 1] >= h_cut
     pts = x + 1e-6 * n_out
-    vals = scifem.evaluate_function(sig, pts[wet]).reshape(-1, 2, 2)
+    vals = evaluate_function(sig, pts[wet]).reshape(-1, 2, 2)
     t = np.zeros_like(x)
     t[wet] = np.einsum("nij,nj->ni", vals, n_out[wet])
     tn = np.einsum("ni,ni->n", t, n_out)
@@ -59,21 +59,27 @@ def fluid_traction_on_shell(flow: ExteriorFlow, shell: Shell, nodes: np.ndarray,
             "resultant": (mid * seg[:, None]).sum(axis=0)}
 
 
-def _project_sigma(points: np.ndarray, s: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """σ of the nearest point on the closed polyline x(σ) (nodes sorted by σ) to each point."""
+def _project_sigma(points: np.ndarray, s: np.ndarray, x: np.ndarray,
+                   block: int = 256) -> np.ndarray:
+    """σ of the nearest point on the closed polyline x(σ) (nodes sorted by σ) to each point.
+
+    The distances to every segment are computed ``block`` points at a time; on a tie the first
+    segment in σ order is taken.
+    """
     a = x
-    b = np.roll(x, -1, axis=0)
+    ab = np.roll(x, -1, axis=0) - a
     sa = s
     sb = np.roll(s, -1)
     sb = np.where(sb <= sa, sb + 2 * np.pi, sb)
-    ab = b - a
     L2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
     out = np.empty(len(points))
-    for k, q in enumerate(points):
-        t = np.clip(np.einsum("ij,ij->i", q - a, ab) / L2, 0.0, 1.0)
-        d = np.linalg.norm(a + t[:, None] * ab - q, axis=1)
-        j = int(np.argmin(d))
-        out[k] = sa[j] + t[j] * (sb[j] - sa[j])
+    for k in range(0, len(points), block):
+        q = np.asarray(points[k:k + block])[:, None, :]  # (m, 1, 2)
+        t = np.clip(np.einsum("mij,ij->mi", q - a, ab) / L2, 0.0, 1.0)  # (m, n)
+        d = np.linalg.norm(a + t[:, :, None] * ab - q, axis=2)
+        j = np.argmin(d, axis=1)
+        tj = t[np.arange(len(j)), j]
+        out[k:k + block] = sa[j] + tj * (sb[j] - sa[j])
     return (out + np.pi) % (2 * np.pi) - np.pi
 
 
@@ -184,18 +190,21 @@ def _nodal_fluid_forces(flow: ExteriorFlow, comm) -> tuple[np.ndarray, np.ndarra
     n_owned = fl.W.dofmap.index_map.size_local
     own = wd < n_owned
     rl = r.getArray(readonly=True)
-    local = {}
-    for w, v in zip(wd[own], vd[own]):
-        node, comp = divmod(int(v), 2)
-        key = tuple(np.round(coords[node], 12))
-        local.setdefault(key, np.zeros(2))[comp] = -rl[w]
+    # a dof on two tagged facets (the cell's and a closure's) is listed twice: taken once
+    pick = np.sort(np.unique(vd[own], return_index=True)[1])
+    node, comp = np.divmod(vd[own][pick].astype(np.int64), 2)
+    force = np.zeros((len(node), 2))
+    force[np.arange(len(node)), comp] = -rl[wd[own][pick]]
     r.destroy()
-    parts = comm.allgather(list(local.items()))
-    merged: dict = {}
-    for part in parts:
-        for k, f in part:
-            merged[k] = merged.get(k, np.zeros(2)) + f
-    return np.array(list(merged.keys())), np.array(list(merged.values()))
+    # a node's two components (and its parts on other ranks) summed by its coordinates
+    parts = comm.allgather((np.round(coords[node], 12), force))
+    keys = np.concatenate([k for k, _ in parts])
+    forces = np.concatenate([f for _, f in parts])
+    unique, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    total = np.zeros((len(unique), 2))
+    np.add.at(total, inverse.ravel(), forces)
+    order = np.argsort(first, kind="stable")  # the nodes in the order they are first met
+    return unique[order], total[order]
 
 
 def _lumped_tiles(sig: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -228,13 +237,31 @@ def _lumped_tiles(sig: np.ndarray) -> tuple[np.ndarray, ...]:
     return A, Bt, node, weight
 
 
+def _overlap_integrals(ca: np.ndarray, cb: np.ndarray, A: np.ndarray, Bt: np.ndarray,
+                       Fw: np.ndarray) -> np.ndarray:
+    """Σ_k Fw_k |[ca, cb] ∩ [A_k, Bt_k]| / |[A_k, Bt_k]| for each interval [ca, cb], periodic in σ.
+
+    The tiles [A_k, Bt_k] are sorted and follow one another (Bt_k = A_k+1), so the force over
+    σ < s is piecewise linear in s, C(s) (zero before the first tile, the total after the last):
+    each interval takes C(cb) − C(ca), with its copies shifted by ±2π.
+    """
+    edges = np.maximum.accumulate(np.r_[A[:1], Bt])
+    C = np.vstack([np.zeros((1, Fw.shape[1])), np.cumsum(Fw, axis=0)])
+    out = np.zeros((len(ca), Fw.shape[1]))
+    for shift in (0.0, 2 * np.pi, -2 * np.pi):
+        for i in range(Fw.shape[1]):
+            out[:, i] += (np.interp(cb - shift, edges, C[:, i])
+                          - np.interp(ca - shift, edges, C[:, i]))
+    return out
+
+
 def _spread_over_cells(shell: Shell, A: np.ndarray, Bt: np.ndarray, Fw: np.ndarray,
                        force_ratio: float, over_fields: bool) -> None:
     """Set the DG0 field ``fluid_force`` (per reference length) from the tiles' forces.
 
     The tile k spans [A_k, Bt_k] in σ and carries the force ``Fw[k]``; each cell takes the
-    part of each tile it overlaps (periodic in σ), times ``force_ratio``; ``over_fields``:
-    less what the traction fields already put there.
+    part of each tile it overlaps (periodic in σ; :func:`_overlap_integrals`), times
+    ``force_ratio``; ``over_fields``: less what the traction fields already put there.
     """
     from dolfinx_leuko.geometry.ring import sigma_of
 
@@ -245,20 +272,14 @@ def _spread_over_cells(shell: Shell, A: np.ndarray, Bt: np.ndarray, Fw: np.ndarr
     ncells = msh.topology.index_map(1).size_local + msh.topology.index_map(1).num_ghosts
     lengths = _cell_lengths(shell)
     follower = _cell_traction_integrals(shell) if over_fields else None
-    width = np.maximum(Bt - A, 1e-300)
+    ends = sigma_of(geo.x[geo.dofmap[:ncells, :2], :2])  # (cells, 2): σ of the two vertices
+    ca, cb = ends[:, 0], ends[:, 1]
+    cb = np.where(cb <= ca, cb + 2 * np.pi, cb)
     vals = np.zeros((len(field.x.array) // 2, 2))
-    for c in range(ncells):
-        ca, cb = sigma_of(geo.x[geo.dofmap[c][:2], :2])
-        if cb <= ca:
-            cb += 2 * np.pi
-        total = np.zeros(2)
-        for shift in (0.0, 2 * np.pi, -2 * np.pi):
-            ov = np.clip(np.minimum(Bt + shift, cb) - np.maximum(A + shift, ca), 0.0, None)
-            total += (Fw * (ov / width)[:, None]).sum(axis=0)
-        dof = Vf.dofmap.cell_dofs(c)[0]
-        vals[dof] = force_ratio * total
-        if follower is not None:
-            vals[dof] -= follower[dof]
-        vals[dof] /= lengths[dof]
+    dofs = Vf.dofmap.list[:ncells, 0]
+    vals[dofs] = force_ratio * _overlap_integrals(ca, cb, A, Bt, Fw)
+    if follower is not None:
+        vals[dofs] -= follower[dofs]
+    vals[dofs] /= lengths[dofs][:, None]
     field.x.array[:] = vals.ravel()
     field.x.scatter_forward()

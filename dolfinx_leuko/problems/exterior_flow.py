@@ -16,7 +16,6 @@ from pathlib import Path
 from mpi4py import MPI
 
 import numpy as np
-import scifem
 import ufl
 from dolfinx import fem
 
@@ -26,6 +25,7 @@ from dolfinx_leuko.geometry.channel import ChannelSizes
 from dolfinx_leuko.geometry.shapes import Outline
 from dolfinx_leuko.params import Parameters
 from dolfinx_leuko.physics import fluid
+from dolfinx_leuko.point_values import evaluate_function
 from dolfinx_leuko.problems.stationary_flow import FlowResult, StationaryFlow
 from dolfinx_leuko.scaling import Scaling, reynolds_number
 
@@ -165,7 +165,7 @@ class ExteriorFlow:
         xs = np.concatenate([np.linspace(xc - channel.UPSTREAM, outline.start[0], 300),
                              np.linspace(outline.end[0], xc + channel.DOWNSTREAM, 400)])
         pts = np.column_stack([xs, np.full_like(xs, eps)])
-        s = scifem.evaluate_function(sig, pts).reshape(-1, 2, 2)
+        s = evaluate_function(sig, pts).reshape(-1, 2, 2)
         result.wall_table = {"x": xs, "shear": s[:, 0, 1], "normal": s[:, 1, 1]}
         # cell surface: traction on the cell, split into normal and tangential parts
         xy = outline.sample(600)
@@ -178,7 +178,7 @@ class ExteriorFlow:
         if nrm[top, 1] < 0:
             nrm = -nrm
         pts = xy + 1e-6 * nrm
-        s = scifem.evaluate_function(sig, pts).reshape(-1, 2, 2)
+        s = evaluate_function(sig, pts).reshape(-1, 2, 2)
         trac = np.einsum("nij,nj->ni", s, nrm)
         sarc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))])
         normal = np.einsum("ni,ni->n", trac, nrm)
