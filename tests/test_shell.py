@@ -259,6 +259,15 @@ def test_block_assembly_equals_dolfinx():
     A1.assemble()
     A1.axpy(-1.0, A0)
     assert A1.norm() < 1e-12 * A0.norm()
+    # added to what A holds (the condensed interior operator's part), as often as called
+    A1.zeroEntries()
+    A1.shift(1.0)
+    for _ in range(2):
+        nw.assembler.matrix(A1)
+    A1.assemble()
+    A1.axpy(-2.0, A0)
+    A1.shift(-1.0)
+    assert A1.norm() < 1e-12 * A0.norm()
     for obj in (b0, b1, A0, A1):
         obj.destroy()
     sh.destroy()
