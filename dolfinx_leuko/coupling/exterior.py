@@ -184,8 +184,7 @@ def _nodal_fluid_forces(flow: ExteriorFlow, comm) -> tuple[np.ndarray, np.ndarra
     """
     fl = flow.flow
     r = fl.reaction()
-    V, _ = fl.W.sub(0).collapse()
-    coords = V.tabulate_dof_coordinates()[:, :2]
+    coords = fl.V.tabulate_dof_coordinates()[:, :2]
     wd, vd = fl.dirichlet_dofs(flow.BODY)
     n_owned = fl.W.dofmap.index_map.size_local
     own = wd < n_owned

@@ -131,6 +131,7 @@ class StationaryFlow:
         self.body_tags = body_tags
         self._petsc: list = []
         self.mesh = None
+        self._reaction: tuple | None = None  # (w's values, the reaction vector at them)
 
     # -- mesh --------------------------------------------------------------------------------
     def set_mesh(self, meshed, mu: float, rho: float, dirichlet: dict[int, Callable | None]):
@@ -164,6 +165,7 @@ class StationaryFlow:
                         for f in tp.surface]
         # boundary conditions
         V, _ = W.sub(0).collapse()
+        self.V = V  # the velocity space, collapsed
         fdim = msh.topology.dim - 1
         self.bcs = []
         self._bc_dofs = {}
@@ -196,6 +198,9 @@ class StationaryFlow:
         for obj in self._petsc:
             obj.destroy()
         self._petsc = []
+        if self._reaction is not None:
+            self._reaction[1].destroy()
+            self._reaction = None
         if self.mesh is not None:
             self.mesh = None
             if final:
@@ -234,10 +239,18 @@ class StationaryFlow:
 
     # -- outputs -----------------------------------------------------------------------------
     def reaction(self) -> PETSc.Vec:
-        """The residual vector without boundary conditions: nodal reactions at Dirichlet dofs."""
-        r = fem_petsc.assemble_vector(self.F)
-        r.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        return r
+        """The residual vector without boundary conditions: nodal reactions at Dirichlet dofs.
+
+        A new vector (the caller destroys it), assembled once for the current flow values.
+        """
+        w = self.w.x.array
+        if self._reaction is None or not np.array_equal(self._reaction[0], w):
+            if self._reaction is not None:
+                self._reaction[1].destroy()
+            r = fem_petsc.assemble_vector(self.F)
+            r.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+            self._reaction = (w.copy(), r)
+        return self._reaction[1].copy()
 
     def dirichlet_dofs(self, tags) -> tuple[np.ndarray, np.ndarray]:
         """The local velocity dofs of the Dirichlet boundaries ``tags``, in the order given.
@@ -255,8 +268,7 @@ class StationaryFlow:
         closures on the wall) belong to the body: the drag then converges at the rate of the
         volume method (assigning them to the wall costs one order, measured).
         """
-        V, _ = self.W.sub(0).collapse()
-        g = fem.Function(V)
+        g = fem.Function(self.V)
         g.interpolate(motion)
         wd, vd = self.dirichlet_dofs(tags)
         phi = fem.Function(self.W)
