@@ -386,3 +386,56 @@ def test_drag_is_invariant_under_translation_along_the_wall():
     assert b.fx == pytest.approx(a.fx, rel=1e-4)
     assert b.tz == pytest.approx(a.tz, rel=1e-4)
     assert b.fy == pytest.approx(a.fy, rel=5e-4)
+
+
+def _bulging_cell(eps: float) -> shapes.Outline:
+    """The leaning cell with a radial bulge of ``eps`` (y/y_max)² sin 3θ R_c.
+
+    None at the wall: the outline keeps its points.
+    """
+    t = np.linspace(0.0, 2.0 * math.pi, 721)[:-1]
+    r = 1.0 + 0.12 * np.cos(t - 0.6) + 0.05 * np.sin(2.0 * t)
+    xy = np.column_stack([r * np.cos(t), 0.93 + r * np.sin(t)])
+    xy = xy[xy[:, 1] >= 0.0]
+    xy = xy[np.argsort(np.arctan2(xy[:, 1] - 0.93, xy[:, 0]))]
+    bulge = eps * (xy[:, 1] / xy[:, 1].max()) ** 2 * np.sin(3.0 * np.arctan2(xy[:, 1] - 0.93,
+                                                                           xy[:, 0]))
+    centre = np.array([0.0, 0.93])
+    radial = (xy - centre) / np.linalg.norm(xy - centre, axis=1)[:, None]
+    return shapes.from_points(xy + bulge[:, None] * radial, 0.01)
+
+
+@pytest.mark.parallel
+def test_a_moved_channel_mesh_gives_the_flow_of_a_new_mesh():
+    """The mesh made around one shape and moved to a shape 0.004 R_c away (no new mesh: the
+    same mesh object) gives the drag and torque (volume method) of a mesh made for that shape
+    to 1e-5 (measured: 1.2e-6), where the two shapes' drags differ by 8e-4, and its lift (a
+    surface integral) to its discretisation error, 1e-3 (measured: 3.9e-4; as for a
+    translated mesh, test_drag_is_invariant_under_translation_along_the_wall); moved back to
+    the shape it was made for, it gives its own flow again to round-off; moved too far, the
+    channel is meshed anew. In serial and on 2 ranks."""
+    comm = MPI.COMM_WORLD
+    p = make_parameters()
+    a, b = _bulging_cell(0.0), _bulging_cell(0.004)
+    assert a.points.shape == b.points.shape
+    flow = ExteriorFlow(comm, p, sizes=ChannelSizes(wedge=0.01))
+    ra = flow.solve(a, tables=False, move=True)
+    mesh_a = flow.flow.mesh
+    x_a = mesh_a.geometry.x.copy()
+    moved = flow.solve(b, tables=False, move=True)
+    assert flow.flow.mesh is mesh_a
+    assert np.abs(mesh_a.geometry.x - x_a).max() > 1e-3
+    back = flow.solve(a, tables=False, move=True)
+    assert np.abs(mesh_a.geometry.x - x_a).max() < 1e-14
+    assert back.fx == pytest.approx(ra.fx, rel=1e-10)
+    far = _bulging_cell(0.04)
+    flow.solve(far, tables=False, move=True)
+    assert flow.flow.mesh is not mesh_a
+    flow.flow.destroy()
+    fresh = ExteriorFlow(comm, p, sizes=ChannelSizes(wedge=0.01))
+    rb = fresh.solve(b, tables=False)
+    fresh.flow.destroy()
+    assert abs(rb.fx - ra.fx) > 5e-4 * abs(ra.fx)
+    assert moved.fx == pytest.approx(rb.fx, rel=1e-5)
+    assert moved.tz == pytest.approx(rb.tz, rel=1e-5)
+    assert moved.fy == pytest.approx(rb.fy, rel=1e-3)

@@ -22,6 +22,7 @@ from dolfinx import fem
 from dolfinx_leuko.forms import FormTemplate
 from dolfinx_leuko.geometry import channel
 from dolfinx_leuko.geometry.channel import ChannelSizes
+from dolfinx_leuko.geometry.channel_motion import ChannelMotion
 from dolfinx_leuko.geometry.shapes import Outline
 from dolfinx_leuko.params import Parameters
 from dolfinx_leuko.physics import fluid
@@ -95,6 +96,8 @@ class ExteriorFlow:
         self.cache = cache
         self.height = params.channel_height / params.cell_radius
         self.re = reynolds_number(params)
+        self._motion: ChannelMotion | None = None  # moves of the last mesh (solve(move=True))
+        self._meshed = None
         self.flow = StationaryFlow(
             comm, degree=degree, geometry_degree=self.sizes.order, viscous="laplacian",
             body_tags={"cell": channel.CELL, "closure": channel.CLOSURE}, prefix="exterior_")
@@ -114,16 +117,29 @@ class ExteriorFlow:
         return np.vstack([x[1] * (1.0 - x[1] / self.height), np.zeros_like(x[0])])
 
     def solve(self, outline: Outline, context: str = "exterior flow",
-              tables: bool = True) -> DragResult:
-        """Mesh the channel around ``outline``, solve, and compute the outputs."""
+              tables: bool = True, move: bool = False) -> DragResult:
+        """Mesh the channel around ``outline``, solve, and compute the outputs.
+
+        ``move``: move the last mesh to ``outline`` where it has the same points, each moved
+        by at most a quarter of the mesh size at the cell (:mod:`.geometry.channel_motion`),
+        instead of meshing anew.
+        """
         t0 = time.perf_counter()
-        meshed = channel.channel_mesh(outline, self.height, self.sizes, self.comm, self.cache)
+        if move and self._motion is not None and self._motion.move(outline.points):
+            meshed = self._meshed
+            self.flow.moved()
+        else:
+            meshed = channel.channel_mesh(outline, self.height, self.sizes, self.comm,
+                                          self.cache)
+            noslip = {channel.WALL: None, channel.TOP: None, channel.CELL: None,
+                      channel.CLOSURE: None}
+            self.flow.set_mesh(meshed, mu=1.0, rho=self.re,
+                               dirichlet={channel.INLET: self.inflow, **noslip})
+            self._motion = (ChannelMotion(meshed, outline.points, 0.25 * self.sizes.cell)
+                            if move and outline.kind == "spline" else None)
+            self._meshed = meshed
         t_mesh = time.perf_counter() - t0
         H = self.height
-        noslip = {channel.WALL: None, channel.TOP: None, channel.CELL: None,
-                  channel.CLOSURE: None}
-        self.flow.set_mesh(meshed, mu=1.0, rho=self.re, dirichlet={channel.INLET: self.inflow,
-                                                                   **noslip})
         res = self.flow.solve(context=context)
         origin = (outline.centroid[0], 0.0)
         f = self.flow.body_force(list(self.BODY), origin)

@@ -186,6 +186,19 @@ class StationaryFlow:
         self._petsc = [self.P, self.ksp]
         self.setup_seconds = time.perf_counter() - t0
 
+    def moved(self) -> None:
+        """The mesh's nodes have moved (its cells, dofs and tags as they were).
+
+        The Stokes matrix is assembled anew, its factorisation remade at the next solve.
+        """
+        self.P.zeroEntries()
+        fem_petsc.assemble_matrix(self.P, self.S, bcs=self.bcs)
+        self.P.assemble()
+        self.ksp.getPC().setReusePreconditioner(False)
+        if self._reaction is not None:
+            self._reaction[1].destroy()
+            self._reaction = None
+
     def destroy(self, final: bool = True):
         """Free the PETSc objects of the current mesh (collectively: gc on all ranks).
 

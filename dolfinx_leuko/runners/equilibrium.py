@@ -132,7 +132,7 @@ def _fixed_point(shell, flow, hc: float, stress_ratio: float, tol: float, relax:
     def flow_on(shape_iteration):
         outline, nodes = shell_outline(shell, hc)
         r = flow.solve(outline, context=f"equilibrium iteration {shape_iteration}",
-                       tables=False)
+                       tables=False, move=True)
         return r, nodes
 
     def transfer(scale):
