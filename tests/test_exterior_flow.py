@@ -410,7 +410,7 @@ def test_a_moved_channel_mesh_gives_the_flow_of_a_new_mesh():
     """The mesh made around one shape and moved to a shape 0.004 R_c away (no new mesh: the
     same mesh object) gives the drag and torque (volume method) of a mesh made for that shape
     to 1e-5 (measured: 1.2e-6), where the two shapes' drags differ by 8e-4, and its lift (a
-    surface integral) to its discretisation error, 1e-3 (measured: 3.9e-4; as for a
+    surface integral) to its discretisation error, 1e-3 (measured: 5.6e-4; as for a
     translated mesh, test_drag_is_invariant_under_translation_along_the_wall); moved back to
     the shape it was made for, it gives its own flow again to round-off; moved too far, the
     channel is meshed anew. In serial and on 2 ranks."""
