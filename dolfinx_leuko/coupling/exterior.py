@@ -63,24 +63,12 @@ def _project_sigma(points: np.ndarray, s: np.ndarray, x: np.ndarray,
                    block: int = 256) -> np.ndarray:
     """σ of the nearest point on the closed polyline x(σ) (nodes sorted by σ) to each point.
 
-    The distances to every segment are computed ``block`` points at a time; on a tie the first
-    segment in σ order is taken.
+    (:func:`~dolfinx_leuko.geometry.shapes.nearest_segments`, ``block`` points at a time.)
     """
-    a = x
-    ab = np.roll(x, -1, axis=0) - a
-    sa = s
     sb = np.roll(s, -1)
-    sb = np.where(sb <= sa, sb + 2 * np.pi, sb)
-    L2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
-    out = np.empty(len(points))
-    for k in range(0, len(points), block):
-        q = np.asarray(points[k:k + block])[:, None, :]  # (m, 1, 2)
-        t = np.clip(np.einsum("mij,ij->mi", q - a, ab) / L2, 0.0, 1.0)  # (m, n)
-        d = np.linalg.norm(a + t[:, :, None] * ab - q, axis=2)
-        j = np.argmin(d, axis=1)
-        tj = t[np.arange(len(j)), j]
-        out[k:k + block] = sa[j] + tj * (sb[j] - sa[j])
-    return (out + np.pi) % (2 * np.pi) - np.pi
+    sb = np.where(sb <= s, sb + 2 * np.pi, sb)
+    j, t = shapes.nearest_segments(points, x, np.roll(x, -1, axis=0) - x, block)
+    return (s[j] + t * (sb[j] - s[j]) + np.pi) % (2 * np.pi) - np.pi
 
 
 def _cell_lengths(shell: Shell) -> np.ndarray:

@@ -27,6 +27,7 @@ import numpy as np
 from dolfinx import fem
 
 from dolfinx_leuko.geometry.channel import CELL, CLOSURE, INLET, OUTLET, TOP, WALL
+from dolfinx_leuko.geometry.shapes import nearest_segments
 
 FADE = 2.0  # R_c: the displacement fades to zero at this distance from the cell's nodes
 BLOCK = 512  # nodes at a time in the inverse-distance sums
@@ -38,15 +39,10 @@ def _on_polyline(points: np.ndarray, poly: np.ndarray) -> tuple[np.ndarray, ...]
     t is the fraction along it and offset the point's distance along the segment's left
     normal.
     """
-    a, ab = poly[:-1], np.diff(poly, axis=0)
-    L2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
-    q = points[:, None, :]
-    t = np.clip(np.einsum("mij,ij->mi", q - a, ab) / L2, 0.0, 1.0)
-    d = np.linalg.norm(a + t[:, :, None] * ab - q, axis=2)
-    j = np.argmin(d, axis=1)
-    tj = t[np.arange(len(j)), j]
-    foot = a[j] + tj[:, None] * ab[j]
-    return j, tj, np.einsum("ij,ij->i", points - foot, _normals(poly)[j])
+    ab = np.diff(poly, axis=0)
+    j, t = nearest_segments(points, poly[:-1], ab)
+    foot = poly[j] + t[:, None] * ab[j]
+    return j, t, np.einsum("ij,ij->i", points - foot, _normals(poly)[j])
 
 
 def _normals(poly: np.ndarray) -> np.ndarray:

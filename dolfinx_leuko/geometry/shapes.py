@@ -238,3 +238,22 @@ def _self_intersects(xy: np.ndarray, block: int = 512) -> bool:
     if n > 1:
         pairs[0, n - 1] = False  # the first and the last edge share p_0
     return bool(np.any(cross & pairs))
+
+
+def nearest_segments(points: np.ndarray, a: np.ndarray, ab: np.ndarray,
+                     block: int = 256) -> tuple[np.ndarray, np.ndarray]:
+    """(j, t) of each point: its nearest segment a_j + t ab_j, 0 ≤ t ≤ 1, of a polyline.
+
+    The distances to every segment are computed ``block`` points at a time; on a tie the
+    first segment is taken.
+    """
+    L2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+    j = np.empty(len(points), dtype=np.int64)
+    t = np.empty(len(points))
+    for k in range(0, len(points), block):
+        q = np.asarray(points[k:k + block])[:, None, :]  # (m, 1, 2)
+        tk = np.clip(np.einsum("mij,ij->mi", q - a, ab) / L2, 0.0, 1.0)  # (m, n)
+        d = np.linalg.norm(a + tk[:, :, None] * ab - q, axis=2)
+        j[k:k + block] = np.argmin(d, axis=1)
+        t[k:k + block] = tk[np.arange(len(q)), j[k:k + block]]
+    return j, t
