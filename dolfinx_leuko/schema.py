@@ -328,6 +328,10 @@ _KINDS = [
                  "the stretch a step's bond kinetics see: 'explicit' (at the start of the "
                  "step, first order) or 'midpoint' (predicted at its middle, second order)",
                  choices=("explicit", "midpoint"), default="midpoint"),
+             Key("time", "scheme", "choice",
+                 "the membrane's velocity in the cytoplasm's term: 'bdf2' (from the last "
+                 "three states, second order) or 'euler' (backward Euler, first order)",
+                 choices=("bdf2", "euler"), default="bdf2"),
              Key("time", "shape_tol", "quantity", "membrane motion per step",
                  unit="cm", default="20 nm", low=1e-8, high=_of_radius(0.1)),
              Key("time", "flow_tol", "quantity",

@@ -159,9 +159,12 @@ def test_old_factor_reuse_reaches_the_direct_newton_solution():
 
 def test_midpoint_kinetics_are_second_order():
     """The same 0.032 s after a few steps, at fixed Δt = 8, 4, 2 ms, with the kinetics at the
-    stretch of the step's start (explicit) and at its predicted middle (midpoint). The change
-    of N_b with Δt halves as Δt halves for the first (first order) and falls by 4 for the
-    second (second order), and is smaller at every Δt; the membrane's shape converges too."""
+    stretch of the step's start (explicit) and at its predicted middle (midpoint), the
+    membrane by backward Euler. The change of N_b with Δt halves as Δt halves for the first
+    (first order) and falls by 4 for the second (second order), and is smaller at every Δt;
+    the membrane's shape converges too. With BDF2 for the membrane as well (the default) the
+    shape's change falls by more than 2.2 a halving, and is 4-9 times smaller than with
+    backward Euler."""
     from dolfinx_leuko.runners import adhesion as A
 
     sc = Scene(kind="adhesion", name="t", parameters={"wall_shear_stress": 6.0},
@@ -173,8 +176,9 @@ def test_midpoint_kinetics_are_second_order():
         sim.advance()
     snap = sim._state.snapshot()
     N, x = {}, {}
-    for kinetics in ("explicit", "midpoint"):
-        sim.kinetics = kinetics
+    for scheme, kinetics in (("euler", "explicit"), ("euler", "midpoint"),
+                             ("bdf2", "midpoint")):
+        sim.scheme, sim.kinetics = scheme, kinetics
         for n in (4, 8, 16):
             sim._state.restore(snap)
             sim._previous = None
@@ -184,22 +188,69 @@ def test_midpoint_kinetics_are_second_order():
                 sim._N_old, sim._x_old = sim.bonds.N.x.array.copy(), sim._shape()
                 sim._try_step(dt, False)
                 sim._previous = (w_n, dt)
-            N[kinetics, n] = sim.bonds.N.x.array / (sim.bonds.data.initial * sim.R**2)
-            x[kinetics, n] = sim._shape()
+            N[kinetics, scheme, n] = sim.bonds.N.x.array / (sim.bonds.data.initial * sim.R**2)
+            x[kinetics, scheme, n] = sim._shape()
     sim.coupling.destroy()
     sim.shell.destroy()
     sim.flow.flow.destroy()
 
-    def changes(f, k):
-        return [float(np.abs(f[k, a] - f[k, b]).max()) for a, b in ((4, 8), (8, 16))]
+    def changes(f, *k):
+        return [float(np.abs(f[(*k, a)] - f[(*k, b)]).max()) for a, b in ((4, 8), (8, 16))]
 
-    ex, mid = changes(N, "explicit"), changes(N, "midpoint")
+    ex, mid = changes(N, "explicit", "euler"), changes(N, "midpoint", "euler")
     assert 1.7 < ex[0] / ex[1] < 2.4  # first order
     assert 3.2 < mid[0] / mid[1] < 5.0  # second order
     assert mid[0] < 0.5 * ex[0] and mid[1] < 0.25 * ex[1]
     for k in ("explicit", "midpoint"):
-        dx = changes(x, k)
+        dx = changes(x, k, "euler")
         assert dx[1] < 0.8 * dx[0] and dx[0] < 1e-4  # units R_c: 0.4 nm
+    eu, bdf = changes(x, "midpoint", "euler"), changes(x, "midpoint", "bdf2")
+    assert bdf[1] < 0.45 * bdf[0]
+    assert bdf[0] < 0.3 * eu[0] and bdf[1] < 0.15 * eu[1]
+
+
+def test_bdf2_membrane_velocity_is_second_order():
+    """A flow onset (τ_w 1 → 6) creeping for 1 ms on the viscous time, at fixed Δt = 1/4,
+    1/8, 1/16 ms, with the membrane's velocity in the cytoplasm's term by backward Euler and
+    by BDF2 (D, the traction and, over 1 ms, nearly the bonds fixed). The change of the shape
+    with Δt halves as Δt halves with Euler and falls by about 4 with BDF2, and is smaller at
+    every Δt."""
+    from dolfinx_leuko.runners import adhesion as A
+
+    sc = Scene(kind="adhesion", name="t",
+               parameters={"wall_shear_stress": 6.0, "cytoplasm_viscosity": 100.0},
+               shape={"contact_length": "1.5 um"},
+               mesh={"edge": "40 nm", "margin": "0.3 um", "interior_tol": "0.4 um"},
+               time={"first_step": "2e-4 s", "onset_from": 1.0, "shape_tol": "0.2 um"})
+    sim = A.Adhesion(MPI.COMM_SELF, sc.physical(), sc.resolved())
+    sim.start_flow()
+    snap = sim._state.snapshot()
+    x0 = sim._shape()
+    x = {}
+    for scheme in ("euler", "bdf2"):
+        sim.scheme = scheme
+        for n in (4, 8, 16):
+            sim._state.restore(snap)
+            sim._previous = None
+            dt = 1e-3 / n
+            for _ in range(n):  # the steps of Adhesion.advance, at a fixed Δt
+                w_n = [f.x.array.copy() for f in sim.shell.w]
+                sim._N_old, sim._x_old = sim.bonds.N.x.array.copy(), sim._shape()
+                sim._try_step(dt, False)
+                sim._previous = (w_n, dt)
+            x[scheme, n] = sim._shape()
+    sim.coupling.destroy()
+    sim.shell.destroy()
+    sim.flow.flow.destroy()
+
+    def changes(k):
+        return [float(np.abs(x[k, a] - x[k, b]).max()) for a, b in ((4, 8), (8, 16))]
+
+    eu, bdf = changes("euler"), changes("bdf2")
+    assert float(np.abs(x["bdf2", 16] - x0).max()) > 50 * eu[1]  # the cell creeps
+    assert 1.7 < eu[0] / eu[1] < 2.4  # first order
+    assert 3.2 < bdf[0] / bdf[1] < 5.0  # second order
+    assert bdf[0] < 0.5 * eu[0] and bdf[1] < 0.25 * eu[1]
 
 
 @pytest.mark.parallel

@@ -1,20 +1,24 @@
 """Shell ↔ interior flow, strongly coupled through the condensed interior operator.
 
-Over a time step Δt (backward Euler) the membrane moves from x(tⁿ) to x(tⁿ⁺¹) and the
-cytoplasm at its boundary nodes takes the membrane's velocity v_b = P (uⁿ⁺¹ − uⁿ)/Δt, with P
-the Lagrange interpolation of the shell's P2 displacement at the interior nodes' material
-points σ. The interior acts on the membrane with the nodal forces −D v_b
+Over a time step Δt the membrane moves from x(tⁿ) to x(tⁿ⁺¹) and the cytoplasm at its
+boundary nodes takes the membrane's velocity v_b = P u̇ⁿ⁺¹, with P the Lagrange interpolation
+of the shell's P2 displacement at the interior nodes' material points σ, and u̇ⁿ⁺¹ by the
+variable-step BDF2 formula (:func:`bdf2_weights`) or by backward Euler,
+
+    u̇ⁿ⁺¹ = [a₀ (uⁿ⁺¹ − uⁿ) − a₂ (uⁿ − uⁿ⁻¹)]/Δt     (BDF2; Euler: a₀ = 1, a₂ = 0).
+
+The interior acts on the membrane with the nodal forces −D v_b
 (:mod:`dolfinx_leuko.problems.interior_operator`), handed back conservatively by Pᵀ. So the
 shell's u equations get the term
 
-    Pᵀ D P (uⁿ⁺¹ − uⁿ)/Δt,
+    (a₀/Δt) Pᵀ D P (uⁿ⁺¹ − ūⁿ),   ūⁿ = uⁿ + (a₂/a₀)(uⁿ − uⁿ⁻¹),
 
 a constant matrix within the step, added to the residual and to the Jacobian of the shell's
 Newton solve: one monolithic Newton solve per step, no fixed-point iteration between the
 shell and the cytoplasm (a Dirichlet–Neumann iteration diverges for μ_c/(stiffness Δt) ≫ 1).
-D is computed on the interior mesh at tⁿ (the geometry lagged by one step: first order, like
-the time discretisation). Nondimensional: time in units of μ_c R_c³/B, so that the term has
-the shell's force units.
+D is computed on the interior mesh at tⁿ and reused while the membrane moves less than a
+tolerance. Nondimensional: time in units of μ_c R_c³/B, so that the term has the shell's
+force units.
 
 The interior lives on rank 0; its operator is broadcast and each rank inserts its own rows.
 """
@@ -27,9 +31,27 @@ from petsc4py import PETSc
 
 import numpy as np
 
+from dolfinx_leuko.gather import gather_by_sigma
 from dolfinx_leuko.geometry.ring import position
 from dolfinx_leuko.problems.interior_operator import InteriorOperator
 from dolfinx_leuko.problems.shell import Shell
+
+#: the largest step ratio Δt/Δtⁿ⁻¹ taken by BDF2 (zero-stable below 1 + √2); above it, Euler
+BDF2_MAX_RATIO = 2.0
+
+
+def bdf2_weights(dt: float, dt_prev: float) -> tuple[float, float]:
+    """(a₀, a₂) of the variable-step BDF2 velocity, ω = Δt/Δtⁿ⁻¹.
+
+        u̇ⁿ⁺¹ ≈ [a₀ (uⁿ⁺¹ − uⁿ) − a₂ (uⁿ − uⁿ⁻¹)]/Δt,  a₀ = (1 + 2ω)/(1 + ω),  a₂ = ω²/(1 + ω),
+
+    exact for quadratics in t; (3/2, 1/2) at a constant step. Backward Euler's (1, 0) when
+    ω > :data:`BDF2_MAX_RATIO`.
+    """
+    om = dt / dt_prev
+    if not (0.0 < om <= BDF2_MAX_RATIO):
+        return 1.0, 0.0
+    return (1.0 + 2.0 * om) / (1.0 + om), om * om / (1.0 + om)
 
 
 class RingInterpolation:
@@ -65,7 +87,7 @@ class RingInterpolation:
 
 
 class ViscousCoupling:
-    """The term Pᵀ D P (u − uⁿ)/Δt in the shell's u equations (collective)."""
+    """The term (a₀/Δt) Pᵀ D P (u − ūⁿ) in the shell's u equations (collective)."""
 
     def __init__(self, shell: Shell, interior: InteriorOperator | None, tol: float = 0.0):
         self.shell = shell
@@ -79,7 +101,8 @@ class ViscousCoupling:
         self.coupled_dofs = np.zeros(0, dtype=np.int64)
         self._y: PETSc.Vec | None = None  # K z, reused (the layout of K never changes)
         self.dt = None
-        self.scale = 1.0  # the coupled term is scale·K, scale = 1/Δt
+        self.scale = 1.0  # the coupled term is scale·K, scale = a₀/Δt
+        self.a0 = 1.0
         self._pattern = None
         self._T: PETSc.Mat | None = None  # K in the Jacobian's pattern (start_jacobian)
         self._version = self._T_version = 0
@@ -99,18 +122,30 @@ class ViscousCoupling:
         return lambda s: position(s) + self.interp.evaluate(u, s)
 
     # -- per step ---------------------------------------------------------------------------
-    def begin_step(self, dt: float) -> dict:
-        """Freeze uⁿ, move (or remesh) the interior to x(tⁿ), build Pᵀ D P/Δt.
+    def begin_step(self, dt: float, previous: tuple[np.ndarray, float] | None = None) -> dict:
+        """Freeze uⁿ (and ūⁿ), move (or remesh) the interior to x(tⁿ), build Pᵀ D P.
 
-        Returns what the interior did (remeshed, quality, size of D).
+        ``previous``: (uⁿ⁻¹ as the local array of the shell's u, Δtⁿ⁻¹) for BDF2; None:
+        backward Euler. Returns what the interior did (remeshed, quality, size of D).
         """
         shell = self.shell
         self.dt = dt
-        self.u_prev = shell.w[0].x.array.copy()
+        u_n = shell.w[0].x.array.copy()
+        a0, a2 = (1.0, 0.0) if previous is None else bdf2_weights(dt, previous[1])
+        self.a0 = a0
         info = None
         payload = None
         u = self.displacement()  # collective
-        self._prev_sorted = u
+        self.u_prev = u_n  # ūⁿ, local
+        self._prev_sorted = u  # ūⁿ, sorted (rank 0)
+        if a2 != 0.0:
+            self.u_prev = u_n + (a2 / a0) * (u_n - previous[0])
+            V = shell.spaces[0]
+            n = V.dofmap.index_map.size_local
+            _, u_old = gather_by_sigma(self.comm, shell.sigma(V)[:n],
+                                       previous[0][: 2 * n].reshape(n, 2), root=0)
+            if self.comm.rank == 0:
+                self._prev_sorted = u + (a2 / a0) * (u - u_old)
         if self.comm.rank == 0:
             x_of = self.positions(u)
             op = self.interior
@@ -124,13 +159,13 @@ class ViscousCoupling:
                         "remeshes": op.remeshes}
         reuse = self.comm.bcast(payload is not None, root=0)
         if reuse and self.K is not None:
-            self.scale = 1.0 / dt  # K and its kept copy T are unchanged: only 1/Δt is new
+            self.scale = a0 / dt  # K and its kept copy T are unchanged: only a₀/Δt is new
             return self.comm.bcast(info, root=0)
         if reuse:  # after a restore: K rebuilt from the kept block
             cols, Kc = self.comm.bcast(payload, root=0)
             self.coupled_dofs = cols  # the shell dofs P touches (global indices)
             self._build_matrix(cols, Kc)
-            self.scale = 1.0 / dt
+            self.scale = a0 / dt
             return self.comm.bcast(info, root=0)
         if self.comm.rank == 0:
             if op.msh is None or op.move(x_of) < op.min_quality:
@@ -149,14 +184,14 @@ class ViscousCoupling:
         cols, Kc = self.comm.bcast(payload, root=0)
         self.coupled_dofs = cols  # the shell dofs P touches (global indices)
         self._build_matrix(cols, Kc)
-        self.scale = 1.0 / dt
+        self.scale = a0 / dt
         return self.comm.bcast(info, root=0)
 
     @property
     def increment(self) -> PETSc.Vec:
         """The block vector that the coupled term multiplies.
 
-        Its displacement block holds uⁿ⁺¹ − uⁿ; it is made with the matrix at :meth:`begin_step`.
+        Its displacement block holds uⁿ⁺¹ − ūⁿ; it is made with the matrix at :meth:`begin_step`.
         """
         return self._z
 
@@ -205,7 +240,7 @@ class ViscousCoupling:
     def _build_matrix(self, cols: np.ndarray, Kc: np.ndarray) -> None:
         """Each rank's rows of the dense block PᵀDP as a PETSc AIJ matrix ``K``.
 
-        The coupled term is ``scale`` K, scale = 1/Δt: a new Δt changes no matrix.
+        The coupled term is ``scale`` K, scale = a₀/Δt: a new Δt changes no matrix.
         """
         import dolfinx.fem.petsc as fem_petsc
 
@@ -259,7 +294,7 @@ class ViscousCoupling:
 
     # -- the hooks of newton_block ----------------------------------------------------------
     def add_residual(self, b: PETSc.Vec) -> None:
-        """B += K (u − uⁿ)/Δt."""
+        """B += (a₀/Δt) K (u − ūⁿ)."""
         z = self._z
         arr = z.getArray()
         arr[:] = 0.0
@@ -276,7 +311,7 @@ class ViscousCoupling:
         return self._pattern
 
     def start_jacobian(self, A: PETSc.Mat) -> bool:
-        """A ← K/Δt, zero elsewhere, if A holds K's pattern; False (A untouched) if not.
+        """A ← (a₀/Δt) K, zero elsewhere, if A holds K's pattern; False (A untouched) if not.
 
         A holds it once :meth:`add_jacobian` has been called on it; the forms' terms are then
         added to A. Copies a kept matrix, refreshed when D is rebuilt, and scales it.
@@ -295,7 +330,7 @@ class ViscousCoupling:
         return True
 
     def add_jacobian(self, A: PETSc.Mat) -> None:
-        """A += K/Δt, A taking the union of the patterns.
+        """A += (a₀/Δt) K, A taking the union of the patterns.
 
         K is kept in that pattern for :meth:`start_jacobian`.
         """
@@ -307,13 +342,13 @@ class ViscousCoupling:
 
     # -- what the interior does -------------------------------------------------------------
     def boundary_velocity(self) -> np.ndarray | None:
-        """v_b = P (u − uⁿ)/Δt at the interior's boundary nodes (rank 0), after a solve."""
+        """v_b = P u̇ⁿ⁺¹ = (a₀/Δt) P (u − ūⁿ) at the interior's boundary nodes (rank 0)."""
         u = self.displacement()
         up = self._prev_sorted
         if self.comm.rank != 0:
             return None
         du = (u - up)[self._used].ravel()
-        return self._P @ du / self.dt
+        return self.a0 * (self._P @ du) / self.dt
 
     def destroy(self) -> None:
         """Free the PETSc objects."""

@@ -4,7 +4,8 @@
    elastic equilibrium under the exterior flow (the paper's t0). With ``time.onset_from`` =
    τ_w0 the t0 equilibrium is taken under τ_w0 and the flow steps to τ_w at t0+ (a flow
    onset: the cell then creeps at a rate set by μ_c, which makes μ_c measurable).
-2. Time steps (backward Euler, adaptive Δt), each:
+2. Time steps (adaptive Δt; the membrane's velocity by BDF2 or backward Euler,
+   ``time.scheme``), each:
    - the bond density advanced by the kinetics at a fixed stretch (exact Riccati step,
      eqs 7-9): the membrane's at the step's start, or at its predicted middle
      (``time.kinetics``); new bonds anchored under the membrane (operator splitting);
@@ -161,6 +162,7 @@ class Adhesion:
         self.runaway_onset: float | None = None
         self.motion: dict | None = None  # the last record's positions (diagnostics._motion)
         self.kinetics = cfg.kinetics  # the stretch the kinetics see (:meth:`_advance_bonds`)
+        self.scheme = cfg.scheme  # the membrane's velocity in the cytoplasm's term
         self._previous = None  # (wⁿ⁻¹, Δtⁿ⁻¹) of the last accepted step
         self.zone0 = -0.5 * self.setup.zone_length  # the trailing end at t0 (σ)
         self.timing = {"equilibrium": self.t0_seconds, "interior": 0.0, "shell": 0.0,
@@ -182,7 +184,8 @@ class Adhesion:
     def functions(self) -> dict:
         """The shell's distributed unknowns and fields, by the name a checkpoint gives them.
 
-        With them wⁿ⁻¹ of the midpoint kinetics (``previous_w{k}``), once there is one.
+        With them wⁿ⁻¹ of the midpoint kinetics and of BDF2 (``previous_w{k}``), once there
+        is one.
         """
         out = {f"w{k}": f for k, f in enumerate(self.shell.w)}
         out.update({f"field_{k}": f for k, f in self.shell.fields.items()})
@@ -222,8 +225,8 @@ class Adhesion:
         self.stretch_prev = st.get("stretch_prev")
         self.runaway_onset = st.get("runaway_onset")
         restore_motion(self, st.get("motion"))
-        # wⁿ⁻¹ of the midpoint kinetics (a checkpoint of an earlier version has none: the
-        # first step after the resume then takes the explicit kinetics)
+        # wⁿ⁻¹ of the midpoint kinetics and of BDF2 (a checkpoint of an earlier version has
+        # none: the first step after the resume then takes the explicit kinetics and Euler)
         dt_prev = st.get("dt_previous")
         names = [f"previous_w{k}" for k in range(len(self.shell.w))]
         if dt_prev is not None and all(n in functions for n in names):
@@ -296,14 +299,14 @@ class Adhesion:
         # break within one step of min_step: the exact kinetics step takes that in one go
         dt = max(dt, min(cfg.min_step, stepper.dt))
         self._N_old, self._x_old = bonds.N.x.array.copy(), self._shape()
-        midpoint = self.kinetics == "midpoint"
-        w_n = [f.x.array.copy() for f in self.shell.w] if midpoint else None
+        keep = self.kinetics == "midpoint" or self.scheme == "bdf2"  # they need wⁿ⁻¹
+        w_n = [f.x.array.copy() for f in self.shell.w] if keep else None
         res, info, x_new, move = stepper.attempt(
             self._state, lambda dt: self._try_step(dt, ramp), dt,
             where=f"from t = {self.t:.6g} s (step {self.step + 1})")
         dt = stepper.dt
-        # wⁿ⁻¹ for the next step's midpoint kinetics
-        self._previous = None if ramp or not midpoint else (w_n, dt)
+        # wⁿ⁻¹ for the next step's midpoint kinetics and BDF2
+        self._previous = None if ramp or not keep else (w_n, dt)
         self.t += dt
         self.step += 1
         # the next step: grow, but keep the membrane's motion per step near shape_tol
@@ -325,7 +328,10 @@ class Adhesion:
         Returns the solve's result, the interior's info, the new shape and its motion.
         """
         c0 = time.perf_counter()
-        info = self.coupling.begin_step(dt / self.tstar)
+        previous = None  # (uⁿ⁻¹, Δtⁿ⁻¹) for BDF2; none after the flow's ramp (a jump)
+        if self.scheme == "bdf2" and not ramp and self._previous is not None:
+            previous = (self._previous[0][0], self._previous[1] / self.tstar)
+        info = self.coupling.begin_step(dt / self.tstar, previous)
         c1 = time.perf_counter()
         self._advance_bonds(dt, midpoint=self.kinetics == "midpoint" and not ramp)
         c2 = time.perf_counter()
