@@ -4,9 +4,7 @@
                                           [--old REV_OR_TREE] [--json F] [--out DIR]
                                           [--set key=value ...] [--new-set key=value ...]
 
-Level k refines everything together by f = 2^(-(k - 1)/2) (level 1 is the default scene,
-each code with its own defaults; the other levels give both codes the same values, f times
-this code's defaults):
+Level k refines everything together by f = 2^(-(k - 1)/2) (level 1 is the default scene):
 the shell element at the contact (``mesh.edge``), the interior mesh (``interior_size``,
 ``interior_fine``) and its rebuild tolerance (``interior_tol``), the step tolerances
 (``shape_tol``, ``flow_tol``, ``max_change``, ``max_log_change``) and, from level 3, the
@@ -60,8 +58,8 @@ def level_sets(k: int) -> list[str]:
     nm = {"mesh.edge": 20.0, "mesh.interior_fine": 160.0, "mesh.interior_tol": 10.0,
           "time.shape_tol": 20.0, "time.flow_tol": 20.0}
     out = [f"{key}={v * f:.6g} nm" for key, v in nm.items()]
-    out += [f"mesh.interior_size={0.6 * f:.6g} um", f"time.max_change={0.03 * f:.6g}",
-            f"time.max_log_change={0.15 * f:.6g}", f"mesh.level={max(0, (k - 1) // 2)}"]
+    out += [f"mesh.interior_size={0.6 * f:.6g} um", f"time.max_change={0.02 * f:.6g}",
+            f"time.max_log_change={0.1 * f:.6g}", f"mesh.level={max(0, (k - 1) // 2)}"]
     return out
 
 

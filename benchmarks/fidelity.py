@@ -196,7 +196,7 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--limit", type=float, default=12.0, help="the last time if no t_p (s)")
     ap.add_argument("--max_change", type=float, default=0.05,
-                    help="time.max_change of every run (the adhesion scene's default is 0.03)")
+                    help="time.max_change of every run (the scenes' default is 0.02)")
     ap.add_argument("--sensitivity", action="store_true")
     ap.add_argument("--closures", default="paper,local", help="with --sensitivity")
     ap.add_argument("--skip", default="", help="with --sensitivity: ';'-separated key=value "

@@ -320,10 +320,10 @@ _KINDS = [
                  "the smallest step the bond kinetics may ask for (Newton failures cut below)",
                  unit="s", default="1e-6 s", low=1e-12, high=1.0),
              shared("time.max_step", default="0.2 s"),
-             shared("time.max_change", default=0.03),
+             shared("time.max_change", default=0.02),
              Key("time", "max_log_change", "number",
                  "largest change of ln N_b per step where bonds decay",
-                 default=0.15, low=0.0, high=1.0, low_open=True),
+                 default=0.1, low=0.0, high=1.0, low_open=True),
              Key("time", "kinetics", "choice",
                  "the stretch a step's bond kinetics see: 'explicit' (at the start of the "
                  "step, first order) or 'midpoint' (predicted at its middle, second order)",
