@@ -136,16 +136,7 @@ class ViscousCoupling:
         info = None
         payload = None
         u = self.displacement()  # collective
-        self.u_prev = u_n  # ūⁿ, local
-        self._prev_sorted = u  # ūⁿ, sorted (rank 0)
-        if a2 != 0.0:
-            self.u_prev = u_n + (a2 / a0) * (u_n - previous[0])
-            V = shell.spaces[0]
-            n = V.dofmap.index_map.size_local
-            _, u_old = gather_by_sigma(self.comm, shell.sigma(V)[:n],
-                                       previous[0][: 2 * n].reshape(n, 2), root=0)
-            if self.comm.rank == 0:
-                self._prev_sorted = u + (a2 / a0) * (u - u_old)
+        self.u_prev = u_n if a2 == 0.0 else u_n + (a2 / a0) * (u_n - previous[0])  # ūⁿ
         if self.comm.rank == 0:
             x_of = self.positions(u)
             op = self.interior
@@ -343,12 +334,14 @@ class ViscousCoupling:
     # -- what the interior does -------------------------------------------------------------
     def boundary_velocity(self) -> np.ndarray | None:
         """v_b = P u̇ⁿ⁺¹ = (a₀/Δt) P (u − ūⁿ) at the interior's boundary nodes (rank 0)."""
-        u = self.displacement()
-        up = self._prev_sorted
+        shell = self.shell
+        V = shell.spaces[0]
+        n = V.dofmap.index_map.size_local
+        d = (shell.w[0].x.array[: 2 * n] - self.u_prev[: 2 * n]).reshape(n, 2)
+        _, du = gather_by_sigma(self.comm, shell.sigma(V)[:n], d, root=0)
         if self.comm.rank != 0:
             return None
-        du = (u - up)[self._used].ravel()
-        return self.a0 * (self._P @ du) / self.dt
+        return self.a0 * (self._P @ du[self._used].ravel()) / self.dt
 
     def destroy(self) -> None:
         """Free the PETSc objects."""
