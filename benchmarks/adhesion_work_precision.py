@@ -4,8 +4,8 @@
                                           [--old REV_OR_TREE] [--json F] [--out DIR]
                                           [--set key=value ...] [--new-set key=value ...]
 
-Level k refines everything together by f = 2^(-(k - 1)/2) (level 1 is the default scene):
-the shell element at the contact (``mesh.edge``), the interior mesh (``interior_size``,
+Level k refines everything together by f = 2^(-(k - 1)/2) from the default scene's values
+of each code (level 1 is its default scene, read from its ``run --dry-run``): the shell element at the contact (``mesh.edge``), the interior mesh (``interior_size``,
 ``interior_fine``) and its rebuild tolerance (``interior_tol``), the step tolerances
 (``shape_tol``, ``flow_tol``, ``max_change``, ``max_log_change``) and, from level 3, the
 exterior mesh level. Each run goes to t_p (``after_peeling = 0 s``) as its own process; its
@@ -50,17 +50,37 @@ R = math.sqrt(2.0)
 QUANTITIES = {"tp": "peeling_time_s", "lc": "contact_length_tp_um", "hw": "shape_ratio_tp"}
 
 
-def level_sets(k: int) -> list[str]:
-    """The ``--set`` items of level k (none for the default level)."""
+# the values a level scales: (section, key, unit of the --set item, factor from CGS)
+SCALED = [("mesh", "edge", "nm", 1e7), ("mesh", "interior_fine", "nm", 1e7),
+          ("mesh", "interior_tol", "nm", 1e7), ("mesh", "interior_size", "um", 1e4),
+          ("time", "shape_tol", "nm", 1e7), ("time", "flow_tol", "nm", 1e7),
+          ("time", "max_change", "", 1.0), ("time", "max_log_change", "", 1.0)]
+
+
+def defaults(tree: Path) -> dict[str, float]:
+    """The default scene's values of :data:`SCALED` in the code in ``tree`` (its
+    ``run --dry-run``), so that each code's level 1 is its own default scene."""
+    cmd = [sys.executable, "-m", "dolfinx_leuko", "run", "--dry-run"]
+    env = child_env()
+    env["PYTHONPATH"] = str(tree)
+    r = subprocess.run(cmd, cwd=tree, capture_output=True, text=True, env=env)
+    if r.returncode != 0:
+        bench.error("adhesion-work-precision", f"{tree}: run --dry-run failed: "
+                    f"{r.stderr.strip()[-300:]}")
+    resolved = json.loads(r.stdout)["resolved"]
+    return {f"{sec}.{key}": float(resolved[sec][key]) * factor
+            for sec, key, _, factor in SCALED}
+
+
+def level_sets(k: int, base: dict[str, float]) -> list[str]:
+    """The ``--set`` items of level k (none for the default level) from ``base``, the
+    default scene's values (:func:`defaults`)."""
     if k == DEFAULT_LEVEL:
         return []
     f = 2.0 ** (-(k - DEFAULT_LEVEL) / 2.0)
-    nm = {"mesh.edge": 20.0, "mesh.interior_fine": 160.0, "mesh.interior_tol": 10.0,
-          "time.shape_tol": 20.0, "time.flow_tol": 20.0}
-    out = [f"{key}={v * f:.6g} nm" for key, v in nm.items()]
-    out += [f"mesh.interior_size={0.6 * f:.6g} um", f"time.max_change={0.02 * f:.6g}",
-            f"time.max_log_change={0.1 * f:.6g}", f"mesh.level={max(0, (k - 1) // 2)}"]
-    return out
+    out = [f"{sec}.{key}={base[f'{sec}.{key}'] * f:.6g}" + (f" {unit}" if unit else "")
+           for sec, key, unit, _ in SCALED]
+    return out + [f"mesh.level={max(0, (k - 1) // 2)}"]
 
 
 def old_tree(spec: str, out: Path) -> Path:
@@ -123,11 +143,12 @@ def run_levels(trees: dict[str, Path], levels: list[int], repeat: int,
     ``extra[name]``: that code's ``--set`` items. ``done(rows)`` is called after each level
     (the results so far are written)."""
     rows: dict[str, list[dict]] = {name: [] for name in trees}
+    base = {name: defaults(tree) for name, tree in trees.items()}
     for k in levels:
         runs: dict[str, list[dict]] = {name: [] for name in trees}
         for i in range(repeat):
             for name, tree in trees.items():
-                runs[name].append(run_once(tree, level_sets(k) + extra[name],
+                runs[name].append(run_once(tree, level_sets(k, base[name]) + extra[name],
                                            out / "runs" / f"{name}-L{k}-{i}"))
         for name in trees:
             row = _median_row(runs[name], k)

@@ -302,7 +302,7 @@ _KINDS = [
                  unit="cm", default="160 nm", low=1e-7, high=_of_radius(0.5)),
              Key("mesh", "interior_tol", "quantity",
                  "the interior operator is rebuilt when the membrane has moved this far since "
-                 "(0: every step)", unit="cm", default="10 nm", low=0.0, high=_of_radius(0.1)),
+                 "(0: every step)", unit="cm", default="20 nm", low=0.0, high=_of_radius(0.1)),
              Key("mesh", "margin", "quantity",
                  "fine shell elements this far beyond the contact edges",
                  unit="cm", default="1 um", low=0.0, high=_of_radius(2.0)),
@@ -323,7 +323,7 @@ _KINDS = [
              shared("time.max_change", default=0.02),
              Key("time", "max_log_change", "number",
                  "largest change of ln N_b per step where bonds decay",
-                 default=0.1, low=0.0, high=1.0, low_open=True),
+                 default=0.5, low=0.0, high=1.0, low_open=True),
              Key("time", "kinetics", "choice",
                  "the stretch a step's bond kinetics see: 'explicit' (at the start of the "
                  "step, first order) or 'midpoint' (predicted at its middle, second order)",
