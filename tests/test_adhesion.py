@@ -53,6 +53,29 @@ def _nodes(op):
     return op.V.tabulate_dof_coordinates()[op.bdofs, :2]
 
 
+def test_interior_mesh_is_the_same_for_boundaries_apart_by_round_off():
+    """The interior is meshed around the membrane's points snapped to the mesher's grid and
+    its boundary vertices are then the points themselves: boundaries apart by round-off get
+    the same interior vertices, each its own boundary exactly."""
+    if MPI.COMM_WORLD.rank != 0 and MPI.COMM_WORLD.size > 1:
+        pytest.skip("the interior lives on rank 0")
+    s = np.linspace(-math.pi, math.pi, 48, endpoint=False)
+    pts = np.column_stack([np.sin(s) * 1.2, -np.cos(s)])
+    moved = pts * (1.0 + 1e-15 * np.random.default_rng(3).standard_normal(pts.shape))
+    ops = []
+    for p in (pts, moved):
+        ops.append(InteriorOperator(size=0.2))
+        ops[-1].build(s, p)
+    x = [op._x_in for op in ops]
+    inside = np.isnan(ops[0]._sigma_in)
+    assert inside.sum() > 48
+    assert np.array_equal(x[0][inside], x[1][inside])
+    for op, p in zip(ops, (pts, moved)):
+        on = np.flatnonzero(~np.isnan(op._sigma_in))
+        order = np.argsort(op._sigma_in[on])
+        assert np.array_equal(op._x_in[on][order], p[np.argsort(s)])
+
+
 def test_interior_operator_rigid_modes_and_symmetry(disk_operator):
     op, C, _ = disk_operator
     D = C.matrix

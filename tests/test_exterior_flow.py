@@ -300,6 +300,31 @@ def test_points_shape_reproduces_the_cap():
     assert res["pts"] == pytest.approx(res["cap"], rel=2e-4)
 
 
+@pytest.mark.parallel
+def test_outlines_apart_by_round_off_get_the_same_mesh():
+    """The outline of a shell shape differs at round-off between a run in serial and on
+    several ranks; gmsh's mesh is not a continuous function of its input, so the mesher sees
+    the outline snapped to a 1e-8 R_c grid: the same mesh, bit for bit, for points apart by
+    1e-15, and a mesh of the unsnapped outline to within the grid."""
+    from dolfinx_leuko.geometry.channel import channel_mesh, snapped
+    from dolfinx_leuko.geometry.mesher import GRID
+
+    comm = MPI.COMM_WORLD
+    cy = shapes.cap(0.5, 1e-6).center[1]
+    t_right = math.atan2(-cy, 0.25)
+    t = np.linspace(t_right, math.pi - t_right, 301)
+    xy = np.vstack([np.column_stack([np.cos(t), cy + np.sin(t)]), [[0.0, 0.0]]])
+    rng = np.random.default_rng(7)
+    outlines = [shapes.from_points(xy, 0.01),
+                shapes.from_points(xy * (1.0 + 1e-15 * rng.standard_normal(xy.shape)), 0.01)]
+    assert 0 < np.abs(outlines[0].points - outlines[1].points).max() < 1e-14
+    snap = snapped(outlines[0])
+    assert np.abs(snap.points - outlines[0].points).max() <= 0.5 * GRID
+    assert np.array_equal(snap.points, snapped(outlines[1]).points)
+    x = [channel_mesh(o, 7.5, ChannelSizes(), comm).mesh.geometry.x.copy() for o in outlines]
+    assert np.array_equal(x[0], x[1])
+
+
 @pytest.mark.parametrize("sets,words", [
     (["shape.type=\"circle\"", "shape.center_height=\"3 um\""],
      ["shape.center_height", "cross the wall"]),

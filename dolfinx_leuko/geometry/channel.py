@@ -13,14 +13,14 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from mpi4py import MPI
 
 import numpy as np
 
-from dolfinx_leuko.geometry.mesher import Meshed, to_dolfinx
+from dolfinx_leuko.geometry.mesher import Meshed, snap, to_dolfinx
 from dolfinx_leuko.geometry.shapes import Outline, ShapeError
 
 # physical tags of the channel mesh
@@ -181,6 +181,17 @@ def centre(outline: Outline) -> float:
     return float(outline.centroid[0])
 
 
+def snapped(outline: Outline) -> Outline:
+    """A spline outline with its points and cut points snapped to the mesher's grid.
+
+    Rounded by :func:`~dolfinx_leuko.geometry.mesher.snap`; an ellipse is returned as it is.
+    """
+    if outline.kind != "spline":
+        return outline
+    return replace(outline, points=snap(outline.points), start=tuple(snap(outline.start)),
+                   end=tuple(snap(outline.end)))
+
+
 def channel_mesh(outline: Outline, height: float, sizes: ChannelSizes,
                  comm: MPI.Comm = MPI.COMM_WORLD, cache: Path | None = None,
                  x_centre: float | None = None) -> Meshed:
@@ -190,9 +201,12 @@ def channel_mesh(outline: Outline, height: float, sizes: ChannelSizes,
     ``x_centre`` is the cell's centroid, so that the channel follows a cell that travels
     (a shape translated along the wall gets the same mesh, translated). With ``cache`` (a
     folder), the .msh file is kept there under a hash of the geometry and the sizes and read
-    back next time.
+    back next time. A spline outline and ``x_centre`` are first snapped to the mesher's grid
+    (:func:`snapped`, 1e-8 R_c), so that shapes that differ at round-off (a run in serial
+    and on several ranks) get the same mesh.
     """
-    xc = centre(outline) if x_centre is None else float(x_centre)
+    xc = float(snap(centre(outline) if x_centre is None else x_centre))
+    outline = snapped(outline)
     key = channel_key(outline, height, sizes, xc)
     return to_dolfinx(lambda g: build_channel(g, outline, height, sizes, xc), comm,
                       sizes.order, TAGS, cache=cache, key=f"channel-{key}")

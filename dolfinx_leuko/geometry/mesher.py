@@ -11,7 +11,19 @@ from pathlib import Path
 from mpi4py import MPI
 
 import dolfinx
+import numpy as np
 from dolfinx.io import gmshio
+
+# gmsh's input is snapped to this grid (in the model's length unit, R_c): a mesh is not a
+# continuous function of the points it is made around, so shapes that differ at round-off
+# (one run in serial and on several ranks) would now and then get different meshes, and
+# their solutions would part at the discretisation error's level
+GRID = 1e-8
+
+
+def snap(values) -> np.ndarray:
+    """Coordinates rounded to the grid :data:`GRID` (the input of a mesher)."""
+    return np.round(np.asarray(values, dtype=float) / GRID) * GRID
 
 
 @dataclass

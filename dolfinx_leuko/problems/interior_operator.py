@@ -42,6 +42,8 @@ import ufl
 from dolfinx import fem
 from dolfinx import mesh as dmesh
 
+from dolfinx_leuko.geometry.mesher import snap
+
 
 def triangle_quality(x: np.ndarray, cells: np.ndarray) -> np.ndarray:
     """4√3 A / (ℓ₁² + ℓ₂² + ℓ₃²) per triangle: 1 for equilateral, ≤ 0 when inverted."""
@@ -159,7 +161,8 @@ class InteriorOperator:
         """
         import gmsh
 
-        pts = np.asarray(points, dtype=float)
+        exact = np.asarray(points, dtype=float)
+        pts = snap(exact)  # gmsh's input; the boundary vertices are set to ``exact`` after
         # interruptible=False: gmsh would reset SIGINT to its default (see interrupt.py)
         gmsh.initialize(["-noenv"], readConfigFiles=False, interruptible=False)
         try:
@@ -189,6 +192,7 @@ class InteriorOperator:
         node_sigma = np.full(len(x), np.nan)
         for k, t in enumerate(point_nodes):
             node_sigma[pos[t]] = sigma[k]
+            x[pos[t]] = exact[k]
         self.remeshes += 1
         self.from_arrays(x, cells, node_sigma)
 
