@@ -321,7 +321,16 @@ def test_outlines_apart_by_round_off_get_the_same_mesh():
     snap = snapped(outlines[0])
     assert np.abs(snap.points - outlines[0].points).max() <= 0.5 * GRID
     assert np.array_equal(snap.points, snapped(outlines[1]).points)
-    x = [channel_mesh(o, 7.5, ChannelSizes(), comm).mesh.geometry.x.copy() for o in outlines]
+
+    def nodes(o):
+        """The mesh's nodes in gmsh's numbering (on any partition)."""
+        g = channel_mesh(o, 7.5, ChannelSizes(), comm).mesh.geometry
+        n = g.index_map().size_local
+        idx = np.concatenate(comm.allgather(np.asarray(g.input_global_indices[:n])))
+        x = np.concatenate(comm.allgather(g.x[:n, :2].copy()))
+        return x[np.argsort(idx)]
+
+    x = [nodes(o) for o in outlines]
     assert np.array_equal(x[0], x[1])
 
 
