@@ -4,11 +4,11 @@
                                           [--old REV_OR_TREE] [--json F] [--out DIR]
                                           [--set key=value ...] [--new-set key=value ...]
 
-Level k refines everything together by f = 2^(-(k - 1)/2) from the default scene's values
-of each code (level 1 is its default scene, read from its ``run --dry-run``): the shell element at the contact (``mesh.edge``), the interior mesh (``interior_size``,
-``interior_fine``) and its rebuild tolerance (``interior_tol``), the step tolerances
-(``shape_tol``, ``flow_tol``, ``max_change``, ``max_log_change``) and, from level 3, the
-exterior mesh level. Each run goes to t_p (``after_peeling = 0 s``) as its own process; its
+Level k refines everything together by f = 2^(-(k - 1)/2) from each code's default values
+(read from its ``run --dry-run``, so that level 1 is its default scene): the shell element
+at the contact (``mesh.edge``), the interior mesh (``interior_size``, ``interior_fine``) and
+its rebuild tolerance (``interior_tol``), the step tolerances (``shape_tol``, ``flow_tol``,
+``max_change``, ``max_log_change``) and, from level 3, the exterior mesh level. Each run goes to t_p (``after_peeling = 0 s``) as its own process; its
 CPU time is the child process's (user + system, from ``getrusage``), ``--repeat`` times
 (the median is kept). The reference is the finest level; where the three finest levels give
 an order p of convergence (0.5 ≤ p ≤ 4), a Richardson estimate t_ref = t_h + (t_h - t_2h)/(r^p - 1),
