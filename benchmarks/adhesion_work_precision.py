@@ -8,10 +8,11 @@ Level k refines everything together by f = 2^(-(k - 1)/2) from each code's defau
 (read from its ``run --dry-run``, so that level 1 is its default scene): the shell element
 at the contact (``mesh.edge``), the interior mesh (``interior_size``, ``interior_fine``) and
 its rebuild tolerance (``interior_tol``), the step tolerances (``shape_tol``, ``flow_tol``,
-``max_change``, ``max_log_change``) and, from level 3, the exterior mesh level. Each run goes to t_p (``after_peeling = 0 s``) as its own process; its
-CPU time is the child process's (user + system, from ``getrusage``), ``--repeat`` times
-(the median is kept). The reference is the finest level; where the three finest levels give
-an order p of convergence (0.5 ≤ p ≤ 4), a Richardson estimate t_ref = t_h + (t_h - t_2h)/(r^p - 1),
+``max_change``, ``max_log_change``) and, from level 3, the exterior mesh level. Each run
+goes to t_p (``after_peeling = 0 s``) as its own process; its CPU time is the child
+process's (user + system, from ``getrusage``), ``--repeat`` times (the median is kept).
+The reference is the finest level; where the three finest levels give an order p of
+convergence (0.5 ≤ p ≤ 4), a Richardson estimate t_ref = t_h + (t_h - t_2h)/(r^p - 1),
 r = √2, is given beside it. The errors of t_p, L_c(t_p) and H_c/W_c(t_p) are relative to
 the reference.
 

@@ -304,8 +304,8 @@ def test_points_shape_reproduces_the_cap():
 def test_outlines_apart_by_round_off_get_the_same_mesh():
     """The outline of a shell shape differs at round-off between a run in serial and on
     several ranks; gmsh's mesh is not a continuous function of its input, so the mesher sees
-    the outline snapped to a 1e-8 R_c grid: the same mesh, bit for bit, for points apart by
-    1e-15, and a mesh of the unsnapped outline to within the grid."""
+    the outline snapped to a 1e-8 R_c grid, within half of it of the outline: the same mesh,
+    bit for bit, for points apart by 1e-15."""
     from dolfinx_leuko.geometry.channel import channel_mesh, snapped
     from dolfinx_leuko.geometry.mesher import GRID
 

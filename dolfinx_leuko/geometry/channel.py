@@ -199,11 +199,11 @@ def channel_mesh(outline: Outline, height: float, sizes: ChannelSizes,
 
     The channel spans ``x_centre`` − UPSTREAM to ``x_centre`` + DOWNSTREAM; by default
     ``x_centre`` is the cell's centroid, so that the channel follows a cell that travels
-    (a shape translated along the wall gets the same mesh, translated). With ``cache`` (a
-    folder), the .msh file is kept there under a hash of the geometry and the sizes and read
-    back next time. A spline outline and ``x_centre`` are first snapped to the mesher's grid
-    (:func:`snapped`, 1e-8 R_c), so that shapes that differ at round-off (a run in serial
-    and on several ranks) get the same mesh.
+    (a shape translated along the wall gets the same mesh, translated, up to the grid below).
+    With ``cache`` (a folder), the .msh file is kept there under a hash of the geometry and
+    the sizes and read back next time. A spline outline and ``x_centre`` are first snapped to
+    the mesher's grid (:func:`snapped`, 1e-8 R_c), so that shapes that differ at round-off (a
+    run in serial and on several ranks) get the same mesh.
     """
     xc = float(snap(centre(outline) if x_centre is None else x_centre))
     outline = snapped(outline)
