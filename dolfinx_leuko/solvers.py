@@ -174,12 +174,20 @@ def _newton_loop(assemble_residual: Callable, assemble_jacobian: Callable, updat
 def newton(residual: fem.Form, jacobian: fem.Form, u: fem.Function, bcs: list,
            ksp: PETSc.KSP, preconditioner: PETSc.Mat | None = None, rtol: float = 1e-10,
            atol: float = 1e-12, max_it: int = 25, context: str = "",
-           on_iterate: Callable | None = None, stol: float = 0.0) -> NewtonResult:
+           on_iterate: Callable | None = None, stol: float = 0.0,
+           chord: bool = False, chord_contraction: float = 0.1) -> NewtonResult:
     """Newton's method for F(u) = 0 with Dirichlet conditions ``bcs`` on ``u``.
 
     The residual has its Dirichlet rows set to the boundary-value mismatch (lifting).
-    ``preconditioner``: a fixed matrix whose factor the KSP reuses (e.g. Stokes), instead of
+    ``preconditioner``: a fixed matrix P whose factor the KSP reuses (e.g. Stokes), instead of
     factorising every Jacobian. Convergence as in :func:`_newton_loop`.
+
+    ``chord`` (with ``preconditioner``, its factor already made by ``ksp``): first the chord
+    (simplified Newton) iteration u ← u − P⁻¹F(u), P's factor applied, no Jacobian assembled;
+    it converges at the rate ‖I − P⁻¹J‖ (about Re for the Stokes factor of Navier–Stokes).
+    When an iteration reduces ‖F‖ by less than ``chord_contraction``, it is undone and Newton
+    (GMRES on J, preconditioned by P's factor) goes on from the iterate before it, to the
+    same tolerance; the history holds both.
     """
     A = fem_petsc.create_matrix(jacobian)
     b = fem_petsc.create_vector(residual)
@@ -205,17 +213,73 @@ def newton(residual: fem.Form, jacobian: fem.Form, u: fem.Function, bcs: list,
         return x.norm(PETSc.NormType.INFINITY)
 
     try:
+        first = None
+        if chord and preconditioner is not None:
+            first = _chord_loop(assemble_residual, update, b, du, ksp.getPC(), rtol, atol,
+                                max_it, context, chord_contraction, on_iterate)
+            if first.iterations >= 0:
+                return first
         if preconditioner is not None:
             ksp.setOperators(A, preconditioner)
             ksp.getPC().setReusePreconditioner(True)
         else:
             ksp.setOperators(A)
-        return _newton_loop(assemble_residual, assemble_jacobian, update, b, du, ksp, rtol,
-                            atol, stol, max_it, None, context, on_iterate)
+        if first is not None:  # the tolerance of the chord's first residual
+            atol = max(atol, rtol * first.history[0])
+        res = _newton_loop(assemble_residual, assemble_jacobian, update, b, du, ksp, rtol,
+                           atol, stol, max_it, None, context, on_iterate)
+        if first is not None:  # the chord's history first
+            res.history = first.history[:-1] + res.history  # its last iterate: Newton's first
+            res.linear_iterations = first.linear_iterations + res.linear_iterations
+            res.iterations += len(first.linear_iterations)
+            res.assembly_s += first.assembly_s
+            res.solve_s += first.solve_s
+        return res
     finally:
         A.destroy()
         b.destroy()
         du.destroy()
+
+
+def _chord_loop(assemble_residual: Callable, update: Callable, b: PETSc.Vec, dx: PETSc.Vec,
+                pc: PETSc.PC, rtol: float, atol: float, max_it: int, context: str,
+                contraction: float, on_iterate: Callable | None) -> NewtonResult:
+    """u ← u − P⁻¹F(u) with P's factor (``pc``, set up) until ‖F‖ ≤ max(atol, rtol ‖F₀‖).
+
+    Returns the result (``iterations`` ≥ 0) when converged, or with ``iterations`` = −1 when
+    an iteration reduced ‖F‖ by less than ``contraction``: that step is undone (u is the
+    iterate before it, the last one in the history).
+    """
+    res = NewtonResult(0)
+    for it in range(max_it + 1):
+        t0 = time.perf_counter()
+        assemble_residual()
+        norm = b.norm()
+        res.assembly_s += time.perf_counter() - t0
+        res.history.append(norm)
+        if on_iterate is not None:
+            on_iterate(it, norm)
+        if it == 0 and norm != norm:
+            raise SolverError("the residual is NaN at the start", res.history,
+                              context=context)
+        if norm <= max(atol, rtol * res.history[0]):
+            res.iterations = it
+            return res
+        if it > 0 and not norm <= contraction * res.history[-2]:  # too slow, or NaN
+            dx.scale(-1.0)  # undo the last step: Newton goes on from the better iterate
+            update(dx)
+            res.history.pop()
+            res.linear_iterations.pop()
+            break
+        t0 = time.perf_counter()
+        b.scale(-1.0)
+        pc.apply(b, dx)
+        dx.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+        res.linear_iterations.append(1)
+        res.solve_s += time.perf_counter() - t0
+        update(dx)
+    res.iterations = -1
+    return res
 
 
 class BlockNewton:

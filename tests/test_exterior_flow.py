@@ -11,7 +11,7 @@ import ufl
 from dolfinx import fem
 
 from dolfinx_leuko.geometry import shapes
-from dolfinx_leuko.geometry.channel import CELL, CLOSURE, ChannelSizes
+from dolfinx_leuko.geometry.channel import CELL, CLOSURE, INLET, TOP, WALL, ChannelSizes
 from dolfinx_leuko.geometry.dfg import TAGS, dfg_mesh
 from dolfinx_leuko.geometry.mesher import Meshed, to_dolfinx
 from dolfinx_leuko.params import make_parameters
@@ -138,6 +138,44 @@ def dfg_drag(level, degree, comm):
     f = flow.body_force([5], (0.2, 0.2))
     flow.destroy()
     return 2 * f["fx"] / (0.04 * 0.1), res
+
+
+def test_stokes_factor_chord_iteration_and_its_fallback():
+    """With ``newton_pc = "stokes"`` the chord iteration w ← w − S⁻¹F(w) solves the cell's
+    flow (Re ≈ 0.006) contracting by about Re an iteration, to the answer of Newton with every
+    Jacobian factorised (1e-10); at DFG 2D-1's Re = 20 it contracts too slowly and Newton takes
+    over from its last iterate: the same c_D as the factorised Newton, to 1e-10."""
+    comm = MPI.COMM_WORLD
+    res, flow = cap_flow(comm, level=0)
+    h = np.array(res.flow.newton.history)
+    assert res.flow.newton.iterations == len(h) - 1 <= 8
+    rate = h[1:-1] / h[:-2]
+    assert (rate < 20 * flow.re).all() and (rate > 0.05 * flow.re).all()
+    m = flow._meshed
+    exact = StationaryFlow(comm, degree=2, viscous="laplacian", newton_pc="jacobian",
+                           body_tags={"cell": CELL, "closure": CLOSURE}, prefix="tchord_")
+    exact.set_mesh(m, mu=1.0, rho=flow.re, dirichlet={
+        INLET: flow.inflow, WALL: None, TOP: None, CELL: None, CLOSURE: None})
+    exact.solve()
+    fx = exact.body_force([CELL, CLOSURE], (0.0, 0.0))["fx"]  # the force: any origin
+    exact.destroy()
+    assert fx == pytest.approx(res.fx, rel=1e-10)
+
+    m = dfg_mesh(0, comm)
+    inflow = lambda x: np.vstack([1.2 * x[1] * (0.41 - x[1]) / 0.41**2, 0 * x[0]])  # noqa
+    cd = {}
+    for pc in ("stokes", "jacobian"):
+        f = StationaryFlow(comm, degree=2, body_tags={"cylinder": 5}, newton_pc=pc,
+                           prefix=f"tfall{pc}_")
+        f.set_mesh(m, mu=1e-3, rho=1.0, dirichlet={TAGS["inlet"]: inflow, TAGS["walls"]: None,
+                                                   TAGS["cylinder"]: None})
+        r = f.solve()
+        cd[pc] = f.body_force([5], (0.2, 0.2))["fx"]
+        f.destroy()
+        if pc == "stokes":  # the chord's step undone, then Newton from the Stokes guess
+            assert r.newton.linear_iterations[0] > 1  # a GMRES solve: Newton's first step
+            assert r.newton.history[-1] <= 1e-10 * r.newton.history[0] + 1e-13
+    assert cd["stokes"] == pytest.approx(cd["jacobian"], rel=1e-10)
 
 
 def test_dfg_drag_converges():

@@ -1,8 +1,11 @@
 """Steady incompressible Navier–Stokes on a tagged 2D mesh (Taylor–Hood P2/P1 or P3/P2).
 
-Solved by Newton from a Stokes guess with MUMPS. At small Reynolds numbers (the cell's
-Re ≈ 0.006) the Stokes factor preconditions the Newton steps (GMRES) so that each mesh is
-factorised once; ``newton_pc = "jacobian"`` factorises every Jacobian instead (large Re).
+Solved from a Stokes guess with MUMPS. At small Reynolds numbers (the cell's Re ≈ 0.006)
+each mesh is factorised once: the chord iteration w ← w − S⁻¹F(w) with the Stokes factor S
+contracts by about Re an iteration (no Jacobian assembled), and should it contract by less
+than 0.1, Newton goes on with GMRES on the Jacobian, preconditioned by the same factor
+(:func:`~dolfinx_leuko.solvers.newton`); ``newton_pc = "jacobian"`` factorises every
+Jacobian instead (large Re).
 
 Forms are compiled once per (degree, geometry degree, viscous form) and bound to each new
 mesh with :class:`~dolfinx_leuko.forms.FormTemplate`; PETSc objects of the previous mesh are
@@ -245,7 +248,8 @@ class StationaryFlow:
             return FlowResult(NewtonResult(0, [0.0]), tm)
         pre = self.P if self.newton_pc == "stokes" else None
         res = newton(self.F, self.J, self.w, self.bcs, self.ksp, preconditioner=pre,
-                     rtol=rtol, atol=1e-13, context=f"{context} Navier-Stokes")
+                     rtol=rtol, atol=1e-13, context=f"{context} Navier-Stokes",
+                     chord=pre is not None)
         tm.assembly += res.assembly_s
         tm.solve += res.solve_s
         return FlowResult(res, tm)
