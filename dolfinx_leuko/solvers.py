@@ -244,7 +244,7 @@ def newton(residual: fem.Form, jacobian: fem.Form, u: fem.Function, bcs: list,
 def _chord_loop(assemble_residual: Callable, update: Callable, b: PETSc.Vec, dx: PETSc.Vec,
                 pc: PETSc.PC, rtol: float, atol: float, max_it: int, context: str,
                 contraction: float, on_iterate: Callable | None) -> NewtonResult:
-    """u ← u − P⁻¹F(u) with P's factor (``pc``, set up) until ‖F‖ ≤ max(atol, rtol ‖F₀‖).
+    """The chord iteration u ← u − P⁻¹F(u) (``pc``: P's factor) to max(atol, rtol ‖F₀‖).
 
     Returns the result (``iterations`` ≥ 0) when converged, or with ``iterations`` = −1 when
     an iteration reduced ‖F‖ by less than ``contraction``: that step is undone (u is the
