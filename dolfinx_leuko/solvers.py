@@ -189,7 +189,7 @@ def newton(residual: fem.Form, jacobian: fem.Form, u: fem.Function, bcs: list,
     (GMRES on J, preconditioned by P's factor) goes on from the iterate before it, to the
     same tolerance; the history holds both.
     """
-    A = fem_petsc.create_matrix(jacobian)
+    A = None  # made when Newton needs it (not when the chord iteration converges)
     b = fem_petsc.create_vector(residual)
     du = fem_petsc.create_vector(residual)
     x = u.x.petsc_vec
@@ -219,6 +219,7 @@ def newton(residual: fem.Form, jacobian: fem.Form, u: fem.Function, bcs: list,
                                 max_it, context, chord_contraction, on_iterate)
             if first.iterations >= 0:
                 return first
+        A = fem_petsc.create_matrix(jacobian)
         if preconditioner is not None:
             ksp.setOperators(A, preconditioner)
             ksp.getPC().setReusePreconditioner(True)
@@ -236,9 +237,9 @@ def newton(residual: fem.Form, jacobian: fem.Form, u: fem.Function, bcs: list,
             res.solve_s += first.solve_s
         return res
     finally:
-        A.destroy()
-        b.destroy()
-        du.destroy()
+        for obj in (A, b, du):
+            if obj is not None:
+                obj.destroy()
 
 
 def _chord_loop(assemble_residual: Callable, update: Callable, b: PETSc.Vec, dx: PETSc.Vec,
