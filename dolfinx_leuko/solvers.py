@@ -111,6 +111,19 @@ class NewtonResult:
     solve_s: float = 0.0
 
 
+def _residual(assemble_residual: Callable, b: PETSc.Vec, res: NewtonResult, it: int,
+              on_iterate: Callable | None) -> float:
+    """‖F‖ at iterate ``it``: assembled into ``b``, timed and recorded in ``res``."""
+    t0 = time.perf_counter()
+    assemble_residual()
+    norm = b.norm()
+    res.assembly_s += time.perf_counter() - t0
+    res.history.append(norm)
+    if on_iterate is not None:
+        on_iterate(it, norm)
+    return norm
+
+
 def _newton_loop(assemble_residual: Callable, assemble_jacobian: Callable, update: Callable,
                  b: PETSc.Vec, dx: PETSc.Vec, ksp: PETSc.KSP, rtol: float, atol: float,
                  stol: float, max_it: int, max_step: float | None, context: str,
@@ -133,13 +146,7 @@ def _newton_loop(assemble_residual: Callable, assemble_jacobian: Callable, updat
             return solve_linear(ksp, rhs, x, context=context)
     res = NewtonResult(0)
     for it in range(max_it + 1):
-        t0 = time.perf_counter()
-        assemble_residual()
-        norm = b.norm()
-        res.assembly_s += time.perf_counter() - t0
-        res.history.append(norm)
-        if on_iterate is not None:
-            on_iterate(it, norm)
+        norm = _residual(assemble_residual, b, res, it, on_iterate)
         if norm != norm:  # NaN
             raise SolverError("Newton residual is NaN", res.history, context=context)
         if norm <= max(atol, rtol * res.history[0]):
@@ -253,13 +260,7 @@ def _chord_loop(assemble_residual: Callable, update: Callable, b: PETSc.Vec, dx:
     """
     res = NewtonResult(0)
     for it in range(max_it + 1):
-        t0 = time.perf_counter()
-        assemble_residual()
-        norm = b.norm()
-        res.assembly_s += time.perf_counter() - t0
-        res.history.append(norm)
-        if on_iterate is not None:
-            on_iterate(it, norm)
+        norm = _residual(assemble_residual, b, res, it, on_iterate)
         if it == 0 and norm != norm:
             raise SolverError("the residual is NaN at the start", res.history,
                               context=context)
