@@ -143,8 +143,9 @@ def dfg_drag(level, degree, comm):
 def test_stokes_factor_chord_iteration_and_its_fallback():
     """With ``newton_pc = "stokes"`` the chord iteration w ← w − S⁻¹F(w) solves the cell's
     flow (Re ≈ 0.006) contracting by about Re an iteration, to the answer of Newton with every
-    Jacobian factorised (1e-10); at DFG 2D-1's Re = 20 it contracts too slowly and Newton takes
-    over from its last iterate: the same c_D as the factorised Newton, to 1e-10."""
+    Jacobian factorised (1e-10); at DFG 2D-1's Re = 20 its first step raises the residual, is
+    undone, and Newton goes on from the Stokes guess: the same c_D as the factorised Newton,
+    to 1e-10."""
     comm = MPI.COMM_WORLD
     res, flow = cap_flow(comm, level=0)
     h = np.array(res.flow.newton.history)
