@@ -101,7 +101,7 @@ class ExteriorFlow:
         self.flow = StationaryFlow(
             comm, degree=degree, geometry_degree=self.sizes.order, viscous="laplacian",
             body_tags={"cell": channel.CELL, "closure": channel.CLOSURE}, prefix="exterior_",
-            mumps_icntl={7: 6})  # QAMD: about half the time of MUMPS's own choice (§2.3)
+            mumps_icntl={7: 6})  # QAMD: half the time of MUMPS's choice, docs/model.md §2.3
         # mean pressure on inlet and outlet (for the pressure drop), compiled once
         key = ("pressure-ends", id(self.flow.templates))
         if key not in _PRESSURE_FORMS:
