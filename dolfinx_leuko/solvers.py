@@ -182,7 +182,8 @@ def newton(residual: fem.Form, jacobian: fem.Form, u: fem.Function, bcs: list,
            ksp: PETSc.KSP, preconditioner: PETSc.Mat | None = None, rtol: float = 1e-10,
            atol: float = 1e-12, max_it: int = 25, context: str = "",
            on_iterate: Callable | None = None, stol: float = 0.0,
-           chord: bool = False, chord_contraction: float = 0.1) -> NewtonResult:
+           chord: bool = False, chord_contraction: float = 0.1,
+           nullspace: PETSc.NullSpace | None = None) -> NewtonResult:
     """Newton's method for F(u) = 0 with Dirichlet conditions ``bcs`` on ``u``.
 
     The residual has its Dirichlet rows set to the boundary-value mismatch (lifting).
@@ -195,6 +196,9 @@ def newton(residual: fem.Form, jacobian: fem.Form, u: fem.Function, bcs: list,
     When an iteration reduces ‖F‖ by less than ``chord_contraction``, it is undone and Newton
     (GMRES on J, preconditioned by P's factor) goes on from the iterate before it, to the
     same tolerance; the history holds both.
+
+    ``nullspace``: the Jacobian's null space (e.g. the constant pressures of an enclosed
+    flow), attached to it for the Krylov solve.
     """
     A = None  # made when Newton needs it (not when the chord iteration converges)
     b = fem_petsc.create_vector(residual)
@@ -227,6 +231,8 @@ def newton(residual: fem.Form, jacobian: fem.Form, u: fem.Function, bcs: list,
             if first.iterations >= 0:
                 return first
         A = fem_petsc.create_matrix(jacobian)
+        if nullspace is not None:
+            A.setNullSpace(nullspace)
         if preconditioner is not None:
             ksp.setOperators(A, preconditioner)
             ksp.getPC().setReusePreconditioner(True)

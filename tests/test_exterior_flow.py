@@ -49,6 +49,7 @@ def test_poiseuille_do_nothing_outlet(viscous):
     flow = StationaryFlow(comm, geometry_degree=1, viscous=viscous, prefix=f"pois_{viscous}_")
     exact = lambda x: np.vstack([x[1] * (1 - x[1]), 0 * x[0]])  # noqa: E731
     flow.set_mesh(m, mu=1.0, rho=1.0, dirichlet={1: exact, 3: None})
+    assert flow.nullspace is None  # the open outlet fixes the pressure
     res = flow.solve()
     assert res.newton.history[-1] < 1e-11
     u = flow.w.sub(0).collapse()
@@ -120,7 +121,16 @@ def test_translating_cylinder_force_with_the_symmetric_form():
                           prefix="translate_")
     move = lambda x: np.vstack([np.ones_like(x[0]), 0 * x[0]])  # noqa: E731
     flow.set_mesh(m, mu=1.0, rho=0.0, dirichlet={2: move, 1: None})
+    # enclosed: the pressure is fixed only to a constant, the Stokes matrix singular
+    assert flow.nullspace is not None
     flow.solve(stokes_only=True)
+    # the solve removed the constant: the pressure dofs sum to zero (a singular factor alone
+    # leaves an arbitrary constant, and GMRES on it stalled in some runs on 2 ranks)
+    p = flow.w.sub(1).collapse().x
+    n_own = p.index_map.size_local
+    total = comm.allreduce(p.array[:n_own].sum(), op=MPI.SUM)
+    largest = comm.allreduce(np.abs(p.array[:n_own]).max(initial=0.0), op=MPI.MAX)
+    assert abs(total) < 1e-10 * largest * p.index_map.size_global
     f = flow.body_force([2], (0.0, 0.0))
     flow.destroy()
     assert -f["fx"] == pytest.approx(exact, rel=1e-4)

@@ -31,6 +31,7 @@ import dolfinx.fem.petsc as fem_petsc
 import numpy as np
 import ufl
 from dolfinx import fem
+from dolfinx import mesh as dmesh
 
 from dolfinx_leuko.forms import FormTemplate, abstract_domain
 from dolfinx_leuko.physics import fluid
@@ -133,6 +134,7 @@ class StationaryFlow:
         self.compile_seconds = time.perf_counter() - t0
         self.body_tags = body_tags
         self._petsc: list = []
+        self.nullspace: PETSc.NullSpace | None = None  # an enclosed flow's constant pressures
         self.mesh = None
         self._reaction: tuple | None = None  # (w's values, the reaction vector at them)
 
@@ -187,7 +189,38 @@ class StationaryFlow:
         self.ksp = direct_solver(self.comm, self.prefix, krylov=krylov, rtol=1e-12,
                                  mumps_icntl=self.mumps_icntl)
         self._petsc = [self.P, self.ksp]
+        self.nullspace = self._pressure_nullspace(msh, ft, list(dirichlet))
         self.setup_seconds = time.perf_counter() - t0
+
+    def _pressure_nullspace(self, msh, ft, tags: list[int]) -> PETSc.NullSpace | None:
+        """The constant pressures, when every boundary facet has a Dirichlet velocity; else None.
+
+        Such an enclosed flow fixes the pressure only to a constant (∇·u = 0 and ∮ u·n = 0
+        leave p + c a solution): the Stokes matrix is singular. The null space is attached to
+        it (the Krylov solve removes the constant: Σ p_i = 0 over the pressure dofs) and MUMPS
+        detects the null pivot (ICNTL(24) = 1) instead of dividing by a round-off pivot.
+        """
+        fdim = msh.topology.dim - 1
+        msh.topology.create_connectivity(fdim, msh.topology.dim)
+        boundary = dmesh.exterior_facet_indices(msh.topology)
+        tagged = np.concatenate([ft.find(t) for t in tags]) if tags else np.zeros(0, np.int32)
+        free = np.setdiff1d(boundary, tagged).size
+        if self.comm.allreduce(free, op=MPI.SUM) > 0:
+            return None
+        _, pressure_dofs = self.W.sub(1).collapse()
+        constant = fem.Function(self.W)
+        constant.x.array[pressure_dofs] = 1.0
+        vec = constant.x.petsc_vec.copy()
+        vec.normalize()
+        nullspace = PETSc.NullSpace().create(vectors=[vec], comm=self.comm)
+        self.P.setNullSpace(nullspace)
+        self.ksp.setOperators(self.P)
+        pc = self.ksp.getPC()
+        pc.setFactorSetUpSolverType()
+        pc.getFactorMatrix().setMumpsIcntl(icntl=24, ival=1)
+        pc.getFactorMatrix().setMumpsIcntl(icntl=25, ival=0)
+        self._petsc += [nullspace, vec]
+        return nullspace
 
     def moved(self) -> None:
         """The mesh's nodes have moved (its cells, dofs and tags as they were).
@@ -214,6 +247,7 @@ class StationaryFlow:
         for obj in self._petsc:
             obj.destroy()
         self._petsc = []
+        self.nullspace = None
         if self._reaction is not None:
             self._reaction[1].destroy()
             self._reaction = None
@@ -249,7 +283,7 @@ class StationaryFlow:
         pre = self.P if self.newton_pc == "stokes" else None
         res = newton(self.F, self.J, self.w, self.bcs, self.ksp, preconditioner=pre,
                      rtol=rtol, atol=1e-13, context=f"{context} Navier-Stokes",
-                     chord=pre is not None)
+                     chord=pre is not None, nullspace=self.nullspace)
         tm.assembly += res.assembly_s
         tm.solve += res.solve_s
         return FlowResult(res, tm)
